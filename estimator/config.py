@@ -225,6 +225,17 @@ class EstimatorConfig:
     # meta.json "odometer_lever_arm_m" if present, else zero.
     odo_lever_arm_m: tuple[float, float, float] | None = None
     gate_sigma: float = 6.0              # gate for NHC / pendulum / ZUPT (inf = off)
+    # pendulums hang along the specific force: predict them with the pig's kinematic acceleration
+    # (odometer dv/dt, centripetal omega x v from the gyros), averaged over this window [s]
+    pendulum_accel_compensation: bool = True
+    # Heading (psi_u) and the z-gyro bias (eps_z) as Schmidt "consider" states: carried in the
+    # covariance, corrected only by marker fixes. Odometer, NHC and pendulums carry no heading
+    # information except through the lateral accelerometer (centripetal acceleration vs gyro rate x
+    # speed), and unmodelled accelerometer errors (misalignment, scale factor: 1e-3 m/s^2 is a
+    # 350 deg/h z-gyro bias at 0.6 m/s) then turn the heading instead of the biases. On: heading
+    # is the gyro's (as in dead reckoning) and the filter stays consistent; off: the seed's filter.
+    heading_consider: bool = False
+    pendulum_accel_window_s: float = 0.5
     marker_gate_sigma: float = math.inf  # gate for surveyed marker fixes: off by default, since an
                                          # overconfident filter would otherwise reject the fix it needs
     # ZUPT detection (stationary: odometer not moving and IMU quiet over the window)
@@ -256,6 +267,8 @@ class EstimatorConfig:
             if len(la) != 3 or not all(math.isfinite(x) for x in la):
                 raise ValueError("EstimatorConfig.odo_lever_arm_m must be three finite numbers [m]")
             object.__setattr__(self, "odo_lever_arm_m", la)
+        if not (self.pendulum_accel_window_s >= 0 and math.isfinite(self.pendulum_accel_window_s)):
+            raise ValueError("EstimatorConfig.pendulum_accel_window_s must be >= 0 [s]")
         if not self.smoother_node_interval_s > 0:
             raise ValueError("EstimatorConfig.smoother_node_interval_s must be > 0")
 

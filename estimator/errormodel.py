@@ -38,13 +38,18 @@ which follow the seed's "B - Pitch"):
     0  v_x^b - v_odo      h = v_x^b(C_c, v_c) - (1 + dk) v_x^b(C_true, v_c - dv)
     1  v_y^b              h = v_y^b(C_c, v_c) - v_y^b(C_true, v_c - dv)
     2  v_z^b              (idem, z)
-    3  B1 - B1(C_c)       h = B1(C_true) - B1(C_c),  B1(C) = atan2(C[2,0], C[2,2])
-    4  B2 - B2(C_c)       h = B2(C_true) - B2(C_c),  B2(C) = atan2(C[2,1], C[2,2]) (= roll)
+    3  B1 - B1(C_c)       h = B1(C_true) - B1(C_c),  B1(C) = atan2(C[2,0] + a_x/g, C[2,2] + a_z/g)
+    4  B2 - B2(C_c)       h = B2(C_true) - B2(C_c),  B2(C) = atan2(C[2,1] + a_y/g, C[2,2] + a_z/g)
     5-7  ZUPT: v_c        h = dv
     8-10 marker: llh_c - llh_marker,  h = [dlat, dlon, dh]
 
-The pendulum functions are the exact static-limit angles of docs/conventions.md (B1 is pitch only
-when roll is zero); swing is covered by the pendulum noise. Everything here is numba-compiled and
+The pendulum functions are the angles of the specific force f_b = a_b - C_bn g_n in body axes, i.e.
+the direction a settled pendulum hangs in. With a_b = 0 they are the seed's static model (the exact
+static-limit angles of docs/conventions.md: B1 is pitch only when roll is zero, B2 is roll). The
+runner supplies a_b from the odometer and the gyros (along-track dv/dt, centripetal omega_z v and
+-omega_y v), never from the accelerometers, whose specific force is what the pendulum also feels:
+without it a pig in a bend reads the centripetal acceleration as roll (v^2 / (R g) rad), and the
+NHC then turns that false roll into a false heading rate. Residual swing is covered by the noise. Everything here is numba-compiled and
 callable from Python with float64 arrays.
 """
 from __future__ import annotations
@@ -280,10 +285,15 @@ def observe(x, C, v, dpos_scale_ok, out, R3, Ct):
     out[1] = bc1 - bt1
     out[2] = bc2 - bt2
     # angle differences atan2(a_t, b_t) - atan2(a_c, b_c) in (-pi, pi], computed as one atan2
-    # (accurate to an ulp of the difference itself, which matters for alpha = 0.01 sigma points)
-    at, bt, ac, bcc = Ct[2, 0], Ct[2, 2], C[2, 0], C[2, 2]
+    # (accurate to an ulp of the difference itself, which matters for alpha = 0.01 sigma points).
+    # The pendulums hang along the specific force f_b / g = C[2, :] + a_b / g (a_b: kinematic
+    # acceleration in body axes, v[3:6] = a_b / g when given; zero = the seed's static model).
+    ux, uy, uz = 0.0, 0.0, 0.0
+    if v.shape[0] >= 6:
+        ux, uy, uz = v[3], v[4], v[5]
+    at, bt, ac, bcc = Ct[2, 0] + ux, Ct[2, 2] + uz, C[2, 0] + ux, C[2, 2] + uz
     out[3] = _atan2_small(at * bcc - bt * ac, bt * bcc + at * ac)
-    at, ac = Ct[2, 1], C[2, 1]
+    at, ac = Ct[2, 1] + uy, C[2, 1] + uy
     out[4] = _atan2_small(at * bcc - bt * ac, bt * bcc + at * ac)
     out[5] = x[3]
     out[6] = x[4]
@@ -312,14 +322,18 @@ def observe_jacobian(C, v, H):
         H[r, 5] = c2
     if nx > 15:
         H[0, 15] = -(C[0, 0] * v[0] + C[1, 0] * v[1] + C[2, 0] * v[2])
-    # pendulums: d/dpsi of atan2(Ct[2,0], Ct[2,2]) with Ct = (I + [psi x]) C
+    # pendulums: d/dpsi of atan2(Ct[2,0] + ux, Ct[2,2] + uz) with Ct = (I + [psi x]) C
+    # (u = a_b / g = v[3:6] when given, see ``observe``)
     # row 2 of [psi x] C: (-psi_n) C[0,:] + psi_e C[1,:]
-    a, b = C[2, 0], C[2, 2]
+    ux, uy, uz = 0.0, 0.0, 0.0
+    if v.shape[0] >= 6:
+        ux, uy, uz = v[3], v[4], v[5]
+    a, b = C[2, 0] + ux, C[2, 2] + uz
     den = a * a + b * b
     # dB1 = (b da - a db)/den ; da = -psi_n C00 + psi_e C10 ; db = -psi_n C02 + psi_e C12
     H[3, 0] = (b * C[1, 0] - a * C[1, 2]) / den
     H[3, 1] = (-b * C[0, 0] + a * C[0, 2]) / den
-    a2 = C[2, 1]
+    a2 = C[2, 1] + uy
     den2 = a2 * a2 + b * b
     H[4, 0] = (b * C[1, 1] - a2 * C[1, 2]) / den2
     H[4, 1] = (-b * C[0, 1] + a2 * C[0, 2]) / den2

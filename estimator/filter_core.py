@@ -90,6 +90,8 @@ def run_closed_loop(t, dth, dvl, k0, dec, q0, v0, llh0, bias0, P0,
     sig_nhc, sig_pend, sig_zupt, psd_k, sig_b1].  gates: [odo_lo, odo_hi, gate, odo_max_reject_s,
     odo_readmit_inflation, lever_x, lever_y, lever_z, marker_gate].
     bias0: [bg(3), ba(3), k_odo].  w_sign: +1 forward, -1 time-reversed navigator.
+    pend: (n_ep, 2) [B1, B2] or (n_ep, 5) [B1, B2, a_b / g]: the kinematic body acceleration the
+    pendulums also feel (runner.prepare_observations; errormodel.observe).
     """
     nx = P0.shape[0]
     nw = 6
@@ -158,6 +160,14 @@ def run_closed_loop(t, dth, dvl, k0, dec, q0, v0, llh0, bias0, P0,
     Lm = np.zeros((nx, nx))
     fcnt = np.zeros(nx, np.int64)
     hidx = np.zeros(nx, np.int64)
+    # Schmidt "consider" states (heading psi_u, z-gyro bias eps_z): kept in the covariance but
+    # never corrected by odometer / NHC / pendulum / ZUPT (only by marker fixes), see config
+    n_cons = 2 if (use.shape[0] > 5 and use[5] == 1) else 0
+    cons = np.array([2, 11], np.int64)
+    kx_cons = np.zeros(2)
+    kP_cons = np.zeros((2, nx))
+    vv = np.zeros(6)          # [v_n, a_b / g]: what the observation functions see (see errormodel.observe)
+    n_pcol = pend.shape[1]
     fidx = np.zeros((nx, nx), np.int64)
     fval = np.zeros((nx, nx))
     pcnt = np.zeros(nx, np.int64)
@@ -344,9 +354,18 @@ def run_closed_loop(t, dth, dvl, k0, dec, q0, v0, llh0, bias0, P0,
                 glo[m] = -gate
                 ghi[m] = gate
                 m += 1
+        for i in range(3):
+            vv[i] = v[i]
+        if n_pcol >= 5:
+            # a_b / g = (a_x, omega_z v_x, -omega_y v_x) / g with the navigator's forward speed
+            vbx = (C[0, 0] * v[0] + C[1, 0] * v[1] + C[2, 0] * v[2]) / 9.80665
+            vv[3] = pend[ep, 2]
+            vv[4] = pend[ep, 4] * vbx
+            vv[5] = -pend[ep, 3] * vbx
         if use[2] == 1 and pend_ok[ep]:
-            b1c = math.atan2(C[2, 0], C[2, 2])
-            b2c = math.atan2(C[2, 1], C[2, 2])
+            # the pendulums hang along f_b / g = C[2, :] + a_b / g (a_b from odometer + gyros)
+            b1c = math.atan2(C[2, 0] + vv[3], C[2, 2] + vv[5])
+            b2c = math.atan2(C[2, 1] + vv[4], C[2, 2] + vv[5])
             idx[m] = OBS_B1
             zz[m] = (pend[ep, 0] - b1c + math.pi) % (2.0 * math.pi) - math.pi
             rr[m] = sig_b1 * sig_b1
@@ -374,11 +393,23 @@ def run_closed_loop(t, dth, dvl, k0, dec, q0, v0, llh0, bias0, P0,
             flag_out[ep, a] = 0
             nrm_out[ep, a] = 0.0
         # ---------------- update
+        nc = 0
         if mode == 0:
             ms = 0
             if m > 0:
-                ms = ukf_update(xm, Pm, naug, sqrt_c, wm0, wc0, wi, C, v, idx, m, zz, rr, glo, ghi,
+                nc = 0 if (use[4] == 1 and mark_ok[ep]) else n_cons
+                for jc in range(nc):
+                    kx_cons[jc] = xm[cons[jc]]
+                    for k in range(nx):
+                        kP_cons[jc, k] = Pm[cons[jc], k]
+                ms = ukf_update(xm, Pm, naug, sqrt_c, wm0, wc0, wi, C, vv, idx, m, zz, rr, glo, ghi,
                                 Zs, zhat, Pzz, Pxz, Lz, u, sel, nrm, xs, hv, R3, Ct, KT, Lm, xo)
+                # Schmidt update = the optimal one except that consider states keep their mean
+                # and their own covariance block (their cross-covariances are updated)
+                for jc in range(nc):
+                    xo[cons[jc]] = kx_cons[jc]
+                    for jc2 in range(nc):
+                        Pm[cons[jc], cons[jc2]] = kP_cons[jc, cons[jc2]]
                 for a in range(m):
                     nrm_out[ep, idx[a]] = nrm[a]
                     flag_out[ep, idx[a]] = 1 if sel[a] == 1 else 2
@@ -429,10 +460,19 @@ def run_closed_loop(t, dth, dvl, k0, dec, q0, v0, llh0, bias0, P0,
                 for k in range(nx):
                     P[i, k] = Pm[i, k]
             if m > 0:
-                observe_jacobian(C, v, H)
+                observe_jacobian(C, vv, H)
+                nc = 0 if (use[4] == 1 and mark_ok[ep]) else n_cons
                 for a in range(m):
                     o = idx[a]
+                    for jc in range(nc):
+                        kx_cons[jc] = x[cons[jc]]
+                        for k in range(nx):
+                            kP_cons[jc, k] = P[cons[jc], k]
                     qn, S, ok = ekf_update_scalar(x, P, H[o], zz[a], rr[a], glo[a], ghi[a], ph, False)
+                    for jc in range(nc):
+                        x[cons[jc]] = kx_cons[jc]
+                        for jc2 in range(nc):
+                            P[cons[jc], cons[jc2]] = kP_cons[jc, cons[jc2]]
                     nrm_out[ep, o] = qn
                     flag_out[ep, o] = 1 if ok else 2
                     if ok and smooth and not is_node:

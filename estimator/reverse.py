@@ -47,6 +47,10 @@ def reverse_inputs(t, dth, dvl, k0, dec, obs, n_ep):
     r["odo_v"], r["odo_ok"] = ov, ok
     for k in ("pend", "pend_ok", "zupt", "mark", "mark_sig", "mark_ok"):
         r[k] = np.ascontiguousarray(obs[k][::-1])
+    if r["pend"].shape[1] >= 5:
+        # pendulum kinematics: a_x is even under time reversal; omega is odd (the reverse filter
+        # multiplies it by its own, also reversed, forward speed)
+        r["pend"][:, 3:5] *= -1.0
     return tr, np.ascontiguousarray(th), np.ascontiguousarray(dv), r
 
 

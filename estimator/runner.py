@@ -22,7 +22,10 @@ from .config import EstimatorConfig
 from .errormodel import N_OBS, STATE_NAMES
 from .ukf import ukf_weights
 
-__all__ = ["Solution", "estimate", "prepare_observations", "initial_covariance"]
+__all__ = ["Solution", "estimate", "prepare_observations", "pendulum_kinematics", "initial_covariance"]
+
+_G0 = 9.80665
+CONSIDER = [2, 11]   # psi_u (heading), eps_z (z-gyro bias): filter_core's Schmidt consider states
 
 OBS_GROUPS = {"odometer": [0], "nhc": [1, 2], "pendulum": [3, 4], "zupt": [5, 6, 7], "markers": [8, 9, 10]}
 
@@ -107,8 +110,44 @@ def _interp_ok(t_src, y, t):
     return np.interp(t, t_src, y), ok
 
 
-def prepare_observations(logs, t, k0, dec, cfg: EstimatorConfig, n_ep: int) -> dict:
-    """Per-epoch observation arrays for the kernel (epoch j = IMU sample k0 + j*dec)."""
+def pendulum_kinematics(logs, t_ep, cfg: EstimatorConfig, gyro_bias=None) -> np.ndarray:
+    """(n_ep, 3) [a_x / g, omega_y, omega_z]: what the pendulums feel besides gravity.
+
+    A settled pendulum hangs along the specific force f_b = a_b - C_bn g_n. For a pig (body
+    velocity ~ (v, 0, 0)) the kinematic body acceleration is a_b = (dv/dt, omega_z v, -omega_y v).
+    Here dv/dt is the odometer's second difference over ``pendulum_accel_window_s`` (zero when the
+    odometer is absent or not used) and omega the gyro rate averaged over the same window, minus
+    ``gyro_bias``; the filter multiplies omega by its own forward speed at each epoch
+    (filter_core). The accelerometers are not used: their specific force is what the pendulum
+    measures too, so they would cancel the attitude information.
+    """
+    n = len(t_ep)
+    out = np.zeros((n, 3))
+    w = float(cfg.pendulum_accel_window_s)
+    if not cfg.pendulum_accel_compensation or w <= 0:
+        return out
+    odo = _get(logs, "odometer")
+    if cfg.use_odometer and odo is not None and len(odo["time_s"]) >= 2:
+        to = np.asarray(odo["time_s"], float)
+        do = np.asarray(odo["odo_distance_m"], float)
+        d = lambda tt: np.interp(np.clip(tt, to[0], to[-1]), to, do)  # noqa: E731
+        out[:, 0] = (d(t_ep + w) - 2.0 * d(t_ep) + d(t_ep - w)) / (w * w) / _G0
+    imu = _get(logs, "imu")
+    ti = np.asarray(imu["time_s"], float)
+    gb = np.zeros(3) if gyro_bias is None else np.asarray(gyro_bias, float).reshape(3)
+    for c, a in ((1, "y"), (2, "z")):
+        th = np.concatenate([[0.0], np.cumsum(np.asarray(imu[f"dtheta_{a}_rad"], float)[1:])])
+        lo = np.clip(t_ep - 0.5 * w, ti[0], ti[-1])
+        hi = np.clip(t_ep + 0.5 * w, ti[0], ti[-1])
+        span = np.maximum(hi - lo, 1e-9)
+        out[:, c] = (np.interp(hi, ti, th) - np.interp(lo, ti, th)) / span - gb[c]
+    return out
+
+
+def prepare_observations(logs, t, k0, dec, cfg: EstimatorConfig, n_ep: int, gyro_bias=None) -> dict:
+    """Per-epoch observation arrays for the kernel (epoch j = IMU sample k0 + j*dec).
+
+    ``pend`` is (n_ep, 5): B1, B2 and ``pendulum_kinematics`` (a_x / g, omega_y, omega_z)."""
     t_ep = t[k0 + dec * np.arange(n_ep)]
     out = {"t_ep": t_ep}
     odo = _get(logs, "odometer")
@@ -127,10 +166,11 @@ def prepare_observations(logs, t, k0, dec, cfg: EstimatorConfig, n_ep: int) -> d
         tp = np.asarray(pen["time_s"], float)
         b1, ok1 = _interp_ok(tp, np.unwrap(np.asarray(pen["b1_rad"], float)), t_ep)
         b2, _ = _interp_ok(tp, np.unwrap(np.asarray(pen["b2_rad"], float)), t_ep)
-        out["pend"] = np.ascontiguousarray(np.stack([rot.wrap_pi(b1), rot.wrap_pi(b2)], axis=1))
+        kin = pendulum_kinematics(logs, t_ep, cfg, gyro_bias)
+        out["pend"] = np.ascontiguousarray(np.column_stack([rot.wrap_pi(b1), rot.wrap_pi(b2), kin]))
         out["pend_ok"] = ok1
     else:
-        out["pend"], out["pend_ok"] = np.zeros((n_ep, 2)), np.zeros(n_ep, bool)
+        out["pend"], out["pend_ok"] = np.zeros((n_ep, 5)), np.zeros(n_ep, bool)
     out["zupt"] = detect_stationary(logs, t, k0, dec, n_ep, cfg, out["odo_v"], out["odo_ok"])
     mark = np.zeros((n_ep, 3))
     msig = np.ones((n_ep, 3))
@@ -211,7 +251,8 @@ def run_filter(t, dth, dvl, k0, dec, q0, v0, llh0, bias0, P0, obs, cfg: Estimato
     node_W = np.zeros((ns, nx, nx))
     node_epoch = np.zeros(ns + 1, np.int64)
     P_last = np.zeros((nx, nx))
-    use = np.array([cfg.use_odometer, cfg.use_nhc, cfg.use_pendulum, cfg.use_zupt, cfg.use_markers], np.int64)
+    use = np.array([cfg.use_odometer, cfg.use_nhc, cfg.use_pendulum, cfg.use_zupt, cfg.use_markers,
+                    cfg.heading_consider], np.int64)
     n_aug = nx + 6
     up = np.array(ukf_weights(n_aug, cfg.ukf_alpha, cfg.ukf_beta, cfg.ukf_kappa))
     lever = np.zeros(3) if lever_arm is None else np.asarray(lever_arm, float)
@@ -230,8 +271,14 @@ def run_filter(t, dth, dvl, k0, dec, q0, v0, llh0, bias0, P0, obs, cfg: Estimato
         s_nodes = np.zeros((n_nodes + 1, nx))
         ps_nodes = np.zeros((n_nodes + 1, nx))
         backward_pass(node_a, node_J, node_W, n_nodes, P_last, s_nodes, ps_nodes)
+        if cfg.heading_consider and not (cfg.use_markers and np.any(obs["mark_ok"])):
+            # Schmidt consider states (heading, z-gyro bias) keep the filter's value in the smoother
+            # too; with marker fixes the smoother carries their heading information backwards
+            s_nodes[:, CONSIDER] = 0.0
         ne = node_epoch[:n_nodes + 1]
         s, ps = interpolate_corrections(ne, s_nodes, ps_nodes, dx, obs["t_ep"])
+        if cfg.heading_consider and not (cfg.use_markers and np.any(obs["mark_ok"])):
+            ps[:, CONSIDER] = dP[:, CONSIDER]
         out.update(node_epoch=ne, s_nodes=s_nodes, ps_nodes=ps_nodes, s=s, ps=ps)
     return out
 
@@ -310,7 +357,7 @@ def estimate(logs, init, config: EstimatorConfig | None = None, *, unaided: bool
         sel = slice(0, (n_ep - 1) * dec + 1, dec)
         un = {k: np.array(v[sel]) for k, v in full.items()}
         del full
-    obs = prepare_observations(logs, t, k0, dec, cfg, n_ep)
+    obs = prepare_observations(logs, t, k0, dec, cfg, n_ep, gyro_bias=gb)
     llh0 = np.array([state.lat_rad, state.lon_rad, state.height_m])
     P0 = initial_covariance(cfg, state.lat_rad, state.height_m)
     bias0 = np.concatenate([gb, ab, [0.0]])

@@ -158,7 +158,8 @@ class _Run:
         rate = 1.0 / np.median(np.diff(self.t))
         self.dec = max(1, int(round(rate / cfg.update_rate_hz)))
         self.n_ep = (len(self.t) - 1 - self.k0) // self.dec + 1
-        self.obs = prepare_observations(logs, self.t, self.k0, self.dec, cfg, self.n_ep)
+        self.obs = prepare_observations(logs, self.t, self.k0, self.dec, cfg, self.n_ep,
+                                        gyro_bias=getattr(self.init, "gyro_bias", None))
         self.t_ep = self.obs["t_ep"]
         tt = np.asarray(truth["time_s"], float)
         inside = (self.t_ep >= tt[0]) & (self.t_ep <= tt[-1])

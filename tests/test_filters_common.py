@@ -92,12 +92,15 @@ def synth_logs(seed: int, kind: str = "short", noise: NoiseModel = MATCHED_NOISE
     ds = ds * (1.0 + odo_scale) + ro.normal(0, noise.odometer_mps, len(ds)) * np.diff(to)
     odo = {"time_s": to, "odo_distance_m": np.concatenate([[0.0], np.cumsum(ds)]),
            "odo_count": np.zeros(len(to), np.int64)}
-    # pendulums: the static attitude functions of the true attitude + white noise (matched)
+    # pendulums: the settled angle under the true specific force + white noise (matched)
     q = np.stack([truth[f"q_{a}"] for a in "xyzw"], 1)[::dec]
     C = rot.dcm_from_quat(q)
     rp = stream(seed, "pendulum")
-    pen = {"time_s": to, "b1_rad": np.arctan2(C[:, 2, 0], C[:, 2, 2]) + rp.normal(0, noise.pendulum_rad, len(to)),
-           "b2_rad": np.arctan2(C[:, 2, 1], C[:, 2, 2]) + rp.normal(0, noise.pendulum_rad, len(to))}
+    # a settled pendulum hangs along the specific force: f_b / g = C^T a_n / g + C[2, :]
+    a_n = np.stack([truth[f"acc_{c}_mps2"] for c in "enu"], 1)[::dec]
+    fb = np.einsum("kji,kj->ki", C, a_n) / 9.80665 + C[:, 2, :]
+    pen = {"time_s": to, "b1_rad": np.arctan2(fb[:, 0], fb[:, 2]) + rp.normal(0, noise.pendulum_rad, len(to)),
+           "b2_rad": np.arctan2(fb[:, 1], fb[:, 2]) + rp.normal(0, noise.pendulum_rad, len(to))}
     # initial state with errors drawn from the initial covariance
     ri = stream(seed, "init")
     psi = ri.normal(0, 1, 3) * np.array(init.attitude_rad)
