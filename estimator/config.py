@@ -235,6 +235,10 @@ class EstimatorConfig:
     # 350 deg/h z-gyro bias at 0.6 m/s) then turn the heading instead of the biases. On: heading
     # is the gyro's (as in dead reckoning) and the filter stays consistent; off: the seed's filter.
     heading_consider: bool = False
+    # surveyed fixes (markers, launcher, receiver) applied as a closure adjustment of the final
+    # solution (estimator.markeradjust: heading offset + drift and scale per stretch) instead of
+    # in-filter position updates; meant for heading_consider, whose heading the filter never moves
+    marker_adjust: bool = False
     pendulum_accel_window_s: float = 0.5
     marker_gate_sigma: float = math.inf  # gate for surveyed marker fixes: off by default, since an
                                          # overconfident filter would otherwise reject the fix it needs

@@ -251,8 +251,8 @@ def run_filter(t, dth, dvl, k0, dec, q0, v0, llh0, bias0, P0, obs, cfg: Estimato
     node_W = np.zeros((ns, nx, nx))
     node_epoch = np.zeros(ns + 1, np.int64)
     P_last = np.zeros((nx, nx))
-    use = np.array([cfg.use_odometer, cfg.use_nhc, cfg.use_pendulum, cfg.use_zupt, cfg.use_markers,
-                    cfg.heading_consider], np.int64)
+    use = np.array([cfg.use_odometer, cfg.use_nhc, cfg.use_pendulum, cfg.use_zupt,
+                    cfg.use_markers and not cfg.marker_adjust, cfg.heading_consider], np.int64)
     n_aug = nx + 6
     up = np.array(ukf_weights(n_aug, cfg.ukf_alpha, cfg.ukf_beta, cfg.ukf_kappa))
     lever = np.zeros(3) if lever_arm is None else np.asarray(lever_arm, float)
@@ -271,13 +271,13 @@ def run_filter(t, dth, dvl, k0, dec, q0, v0, llh0, bias0, P0, obs, cfg: Estimato
         s_nodes = np.zeros((n_nodes + 1, nx))
         ps_nodes = np.zeros((n_nodes + 1, nx))
         backward_pass(node_a, node_J, node_W, n_nodes, P_last, s_nodes, ps_nodes)
-        if cfg.heading_consider and not (cfg.use_markers and np.any(obs["mark_ok"])):
+        if cfg.heading_consider and not (cfg.use_markers and not cfg.marker_adjust and np.any(obs["mark_ok"])):
             # Schmidt consider states (heading, z-gyro bias) keep the filter's value in the smoother
             # too; with marker fixes the smoother carries their heading information backwards
             s_nodes[:, CONSIDER] = 0.0
         ne = node_epoch[:n_nodes + 1]
         s, ps = interpolate_corrections(ne, s_nodes, ps_nodes, dx, obs["t_ep"])
-        if cfg.heading_consider and not (cfg.use_markers and np.any(obs["mark_ok"])):
+        if cfg.heading_consider and not (cfg.use_markers and not cfg.marker_adjust and np.any(obs["mark_ok"])):
             ps[:, CONSIDER] = dP[:, CONSIDER]
         out.update(node_epoch=ne, s_nodes=s_nodes, ps_nodes=ps_nodes, s=s, ps=ps)
     return out
@@ -388,7 +388,15 @@ def estimate(logs, init, config: EstimatorConfig | None = None, *, unaided: bool
         table, rtab, note = run_reverse_and_combine(logs, t, dth, dvl, k0, dec, obs, fw, cfg, table,
                                                     sm_nav, sm_var, sm_bias)
         notes.append(note)
+    mk = _get(logs, "markers")
+    if cfg.marker_adjust and cfg.use_markers and mk is not None and len(mk["time_s"]):
+        from .markeradjust import adjust_to_fixes
+        nm = cfg.noise
+        table = adjust_to_fixes(table, mk, gyro_bias_sigma_radps=nm.gyro_bias_sigma_radps,
+                                gyro_bias_rw_radps_rts=nm.gyro_bias_rw_radps_rts,
+                                gyro_arw_radps_rthz=nm.gyro_arw_radps_rthz, odo_scale_sigma=nm.odo_scale_sigma)
+        notes.append(f"closure-adjusted to {len(mk['time_s'])} surveyed fixes (estimator.markeradjust)")
     np.sqrt(fw["dP"], out=fw["dP"])          # states["sigma"], in place (memory)
     return Solution(table=table, filter_table=ftab, innovations=_innovations(fw["t_ep"], fw["nrm"], fw["flag"]),
                     states=states, unaided=un, config=cfg, reverse_table=rtab,
-                    smoothed_table=table if (cfg.smooth and not cfg.combine_reverse) else smtab, notes=notes)
+                    smoothed_table=smtab, notes=notes)

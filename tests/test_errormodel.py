@@ -173,6 +173,40 @@ def test_pendulum_functions_are_the_static_limit_angles():
         assert math.atan2(f[1], f[2]) == pytest.approx(roll, abs=1e-12)
 
 
+def test_pendulums_under_acceleration_hang_along_the_specific_force():
+    # v[3:6] = a_b / g: the pendulum angles are those of f_b = a_b + g C[2, :] (psi-perturbed C)
+    rng = np.random.default_rng(8)
+    for _ in range(10):
+        C = rot.dcm_from_euler(rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3), rng.uniform(0, 2 * np.pi))
+        u = rng.normal(0, 0.05, 3)                   # kinematic body acceleration / g (a bend, a surge)
+        v = np.concatenate([C @ np.array([1.0, 0, 0]), u])
+        x = np.zeros(15)
+        x[:3] = rng.normal(0, 0.01, 3)
+        Ct = Rotation.from_rotvec(x[:3]).as_matrix() @ C
+        f, ft = C[2, :] + u, Ct[2, :] + u
+        h = em.observe_np(x, C, v)
+        assert h[3] == pytest.approx(math.atan2(ft[0], ft[2]) - math.atan2(f[0], f[2]), abs=1e-13)
+        assert h[4] == pytest.approx(math.atan2(ft[1], ft[2]) - math.atan2(f[1], f[2]), abs=1e-13)
+        # the velocity observations do not see u; the analytic Jacobian matches central differences
+        assert np.allclose(h[:3], em.observe_np(x, C, v[:3])[:3], rtol=0, atol=1e-15)
+        H = em.jacobian_np(C, v, 15)
+        eps = 1e-7
+        for i in range(3):
+            d = np.zeros(15)
+            d[i] = eps
+            num = (em.observe_np(d, C, v) - em.observe_np(-d, C, v)) / (2 * eps)
+            assert np.allclose(H[3:5, i], num[3:5], atol=1e-7)
+    # a pig in a steady left bend (omega_z v = centripetal, +y) with zero roll: the B2 pendulum reads
+    # +a_c / g, which the compensated model predicts and the static one would take for roll
+    C = rot.dcm_from_euler(0.0, 0.0, 0.3)
+    ac = 0.6 ** 2 / 36.5
+    b2_meas = math.atan2(ac / 9.80665, 1.0)
+    v = np.concatenate([C @ np.array([0.6, 0, 0]), [0.0, ac / 9.80665, 0.0]])
+    b2_pred = math.atan2(C[2, 1] + v[4], C[2, 2] + v[5])
+    assert b2_meas - b2_pred == pytest.approx(0.0, abs=1e-15)
+    assert b2_meas - math.atan2(C[2, 1], C[2, 2]) > 1e-3
+
+
 def test_noise_model_file_round_trip(tmp_path):
     nm = NoiseModel.from_datasheet(gyro_arw_deg_rth=0.3, gyro_bias_instability_deg_h=8.0, accel_noise_ug_rthz=60.0,
                                    accel_bias_instability_mg=0.5, gyro_bias_tau_s=500.0, odometer_tick_m=0.002)

@@ -1,5 +1,5 @@
 """Each observation earns its place on the seed's experiment line (yang2012-track-v1, simulated
-by the physics twin; slow: ~1 min). Default EstimatorConfig (not tuned to the twin's sensors)."""
+by the physics twin; slow: ~1 min)."""
 from __future__ import annotations
 
 import subprocess
@@ -24,10 +24,15 @@ def _horizontal_rms(tab, truth):
 
 @pytest.mark.slow
 def test_each_observation_earns_its_place_on_yang2012_track(tmp_path):
-    from estimator.config import EstimatorConfig
+    """Issue 5 Must-show on yang2012-track-v1's logs, processed with pigtwin's configuration for the
+    seed's sensor grade (scenario yang2012-track-pigtwin-v1: EKF + smoother, filter noise from the
+    sensor specification, acceleration-compensated pendulums, heading as a consider state)."""
     from estimator.init import initialize
     from estimator.io import load_logs
     from estimator.runner import estimate
+    from scenarios.estimator_cfg import config_from_dict
+    from scenarios.score import score_solution
+    from scenarios.spec import resolve_scenario
 
     out = tmp_path / "yang"
     r = subprocess.run([sys.executable, "-m", "scenarios.cli", "simulate", "yang2012-track-v1", "--out", str(out),
@@ -36,29 +41,27 @@ def test_each_observation_earns_its_place_on_yang2012_track(tmp_path):
     logs = load_logs(out / "logs")
     init = initialize(logs)
     truth = schema.read_table(out / "truth.parquet")
-    base = EstimatorConfig(smooth=True)
+    base = config_from_dict(resolve_scenario("yang2012-track-pigtwin-v1").estimator)
+    assert base.smooth and base.heading_consider
     res = {}
     for name, cfg in (("full", base), ("no odometer", base.replace(use_odometer=False)),
                       ("no nhc", base.replace(use_nhc=False)), ("no pendulum", base.replace(use_pendulum=False))):
         sol = estimate(logs, init, cfg, unaided=False)
-        res[name] = {"filter": (_horizontal_rms(sol.filter_table, truth), *_tilt_vu(sol.filter_table, truth)),
-                     "smoother": (_horizontal_rms(sol.table, truth), *_tilt_vu(sol.table, truth))}
+        res[name] = {}
+        for key, tab in (("filter", sol.filter_table), ("smoother", sol.table)):
+            sc = score_solution(truth, tab)
+            res[name][key] = {k: sc[k] for k in ("horizontal_error_rms_m", "deviation_per_12m_rms_m",
+                                                   "tilt_error_rms_deg", "consistency_position")}
     print(res)
-    # odometer and NHC hold the horizontal position; the pendulums hold the tilt
-    for name in ("no odometer", "no nhc"):
-        assert res[name]["filter"][0] > 1.5 * res["full"]["filter"][0], (name, res)
-    assert res["no pendulum"]["filter"][1] > 1.3 * res["full"]["filter"][1], res
-    # the smoother improves tilt and vertical velocity (horizontal position here is the integral
-    # of the heading drift of a wandering gyro bias that the default noise model does not expect,
-    # and the smoother does not improve it)
-    assert res["full"]["smoother"][1] < res["full"]["filter"][1]
-    assert res["full"]["smoother"][2] < res["full"]["filter"][2]
-
-
-def _tilt_vu(tab, truth):
-    from navcore import rotations as rot
-    k = np.searchsorted(truth["time_s"], tab["time_s"] - 1e-9)
-    dr = rot.wrap_pi(tab["roll_rad"] - truth["roll_rad"][k])
-    dp = tab["pitch_rad"] - truth["pitch_rad"][k]
-    dvu = tab["vel_u_mps"] - truth["vel_u_mps"][k]
-    return float(np.sqrt(np.mean(dr ** 2 + dp ** 2))), float(np.sqrt(np.mean(dvu ** 2)))
+    full = res["full"]
+    # removing any observation makes the horizontal error worse, for the filter and the smoother
+    for name in ("no odometer", "no nhc", "no pendulum"):
+        for key in ("filter", "smoother"):
+            assert res[name][key]["horizontal_error_rms_m"] > 1.2 * full[key]["horizontal_error_rms_m"], (name, key, res)
+    # the pendulums also hold the tilt
+    assert res["no pendulum"]["filter"]["tilt_error_rms_deg"] > 1.5 * full["filter"]["tilt_error_rms_deg"], res
+    # the smoother beats the filter
+    for k in ("horizontal_error_rms_m", "deviation_per_12m_rms_m", "tilt_error_rms_deg"):
+        assert full["smoother"][k] < full["filter"][k], (k, res)
+    # and the filter is consistent on the twin's data (it was ~19 with the seed's static pendulum model)
+    assert 0.5 < full["filter"]["consistency_position"] < 2.0, res

@@ -1,0 +1,176 @@
+"""Closure adjustment of a navigation solution to surveyed fixes (launcher, receiver, above-ground
+markers): the pipeline surveyor's "fit the run to the reference points", done as a small weighted
+least-squares problem per stretch between consecutive fixes.
+
+Why it exists: with ``EstimatorConfig.heading_consider`` the filter never lets the odometer, NHC
+or pendulums move the heading (they cannot observe it, and through unmodelled accelerometer errors
+they corrupt it), so the heading is the gyro's. Between two surveyed points the track is then the
+right shape up to a heading error that starts at some value and drifts with the z-gyro bias, and
+an along-track (odometer) scale error. For the stretch from fix a (time t_a) to fix b this module
+models
+
+    delta(t) = delta_0 + beta (t - t_a)      CCW rotation (about up) of the estimated track [rad]
+    s                                         scale error of the estimated increments
+
+and solves for x = (delta_0, beta, s) from the horizontal misclosure
+``e = (m_a + sum dr_i) - m_b`` (the estimated increments dr_i laid out from the surveyed m_a):
+``sum_i [delta(t_i) z x dr_i + s dr_i] = e``, with Gaussian priors on x (the filter's heading
+sigma at t_a, the z-gyro bias sigma, the odometer scale sigma) and the survey sigmas, iterated to
+the exact rotation. Corrected increments are ``(1 - s) R(-delta(t_i)) dr_i``; heading, velocity and
+the attitude quaternion are rotated by the same angle; height misclosure is spread linearly in
+distance. The part before the first fix is translated onto it; after the last fix the last
+stretch's correction continues (rotation held at its end value). Standard deviations are left
+as the filter/smoother's (the adjustment is not a filter).
+
+Pure numpy; frames as in docs/conventions.md (ENU, heading clockwise from north, scalar-last
+quaternions of C_nb).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from navcore import geodesy as geo
+from navcore import rotations as rot
+
+__all__ = ["adjust_to_fixes"]
+
+
+def _rot2(a):
+    c, s = np.cos(a), np.sin(a)
+    return c, s
+
+
+def _apply_rotation(dr, ang, scale):
+    """(1 - scale) R(-ang) dr for (n, 2) increments and (n,) angles."""
+    c, s = _rot2(-ang)
+    x = c * dr[:, 0] - s * dr[:, 1]
+    y = s * dr[:, 0] + c * dr[:, 1]
+    return (1.0 - scale) * np.stack([x, y], axis=1)
+
+
+def _heading_cov(ta, tb, s0, sb, q, arw):
+    """Covariance K(t, t') of the heading error delta(t) = delta_0 + b (t - t_a) + integrated bias
+    random walk + angle random walk, for tau = t - t_a >= 0 (vectors ta, tb of tau)."""
+    a, b = np.minimum(ta[:, None], tb[None, :]), np.maximum(ta[:, None], tb[None, :])
+    return (s0 * s0 + sb * sb * ta[:, None] * tb[None, :]
+            + q * q * (a * a * b / 2.0 - a ** 3 / 6.0) + arw * arw * a)
+
+
+def _fit_stretch(dr, tm, ta, target, sig_e, prior, n_max=800):
+    """Posterior mean of the heading-error path delta(t) and the scale error s given the stretch's
+    misclosure (Gaussian conditioning; increments grouped into <= n_max blocks).
+
+    Returns (delta at tm (len(dr),), s)."""
+    s0, sb, q, arw, ss = prior
+    n = len(dr)
+    k = max(1, int(np.ceil(n / n_max)))
+    nb = (n + k - 1) // k
+    pad = nb * k - n
+    drp = np.vstack([dr, np.zeros((pad, 2))]).reshape(nb, k, 2).sum(axis=1)     # block increments
+    tmp = np.concatenate([tm, np.full(pad, tm[-1])]).reshape(nb, k).mean(axis=1) - ta
+    delta_b = np.zeros(nb)
+    s = 0.0
+    K = _heading_cov(tmp, tmp, s0, sb, q, arw)
+    for _ in range(4):
+        # iterated (Gauss-Newton) MAP with the prior z = (delta, s) ~ N(0, diag(K, ss^2)):
+        # z+ = P J^T (J P J^T + R)^-1 (J z - mis(z)),  J = d mis / d z at the current z
+        cur = _apply_rotation(drp, delta_b, s)
+        mis = cur.sum(axis=0) - target
+        A = np.stack([cur[:, 1], -cur[:, 0]], axis=1)          # d cur_i / d delta_i = -(z x cur_i)
+        c = -cur.sum(axis=0) / max(1.0 - s, 1e-9)             # d mis / d s
+        KA = K @ A
+        Ce = A.T @ KA + ss * ss * np.outer(c, c) + np.eye(2) * sig_e ** 2
+        w = np.linalg.solve(Ce, A.T @ delta_b + c * s - mis)
+        delta_b = KA @ w
+        s = ss * ss * float(c @ w)
+    # delta at each original increment: interpolate the block values
+    return np.interp(tm - ta, tmp, delta_b), s
+
+
+def adjust_to_fixes(table: dict, fixes: dict, *, gyro_bias_sigma_radps: float, gyro_bias_rw_radps_rts: float,
+                    gyro_arw_radps_rthz: float, odo_scale_sigma: float) -> dict:
+    """Return a copy of the navcore ``solution`` ``table`` adjusted to ``fixes``.
+
+    ``fixes``: time_s, lat_rad, lon_rad, height_m, sigma_h_m, sigma_v_m (the log's markers table);
+    fixes outside the solution's time span are ignored. With fewer than one usable fix the table is
+    returned unchanged.
+    """
+    t = np.asarray(table["time_s"], float)
+    tf = np.asarray(fixes.get("time_s", []), float)
+    ok = (tf >= t[0]) & (tf <= t[-1])
+    if not ok.any():
+        return dict(table)
+    order = np.argsort(tf[ok])
+    tf = tf[ok][order]
+    flat, flon, fh = (np.asarray(fixes[k], float)[ok][order] for k in ("lat_rad", "lon_rad", "height_m"))
+    fsh = np.asarray(fixes["sigma_h_m"], float)[ok][order]
+    lat0, lon0, h0 = float(table["lat_rad"][0]), float(table["lon_rad"][0]), float(table["height_m"][0])
+    p = np.asarray(geo.geodetic_to_enu(np.asarray(table["lat_rad"], float), np.asarray(table["lon_rad"], float),
+                                       np.asarray(table["height_m"], float), lat0, lon0, h0)).reshape(-1, 3)
+    m = np.asarray(geo.geodetic_to_enu(flat, flon, fh, lat0, lon0, h0)).reshape(-1, 3)
+    n = len(t)
+    idx = np.clip(np.searchsorted(t, tf), 0, n - 1)     # first solution epoch at/after each fix
+    # estimated position at the fix times (interpolated)
+    pf = np.stack([np.interp(tf, t, p[:, c]) for c in range(3)], axis=1)
+
+    ang = np.zeros(n)       # rotation removed at each epoch (CCW, rad)
+    out_p = p.copy()
+    dr = np.diff(p[:, :2], axis=0)                       # increment i: epoch i -> i + 1
+    tm = 0.5 * (t[1:] + t[:-1])
+    sig_head = np.asarray(table.get("sigma_heading_rad", np.full(n, np.radians(5.0))), float)
+    dist = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+
+    # before the first fix: translate onto it
+    out_p[:idx[0] + 1] = p[:idx[0] + 1] + (m[0] - pf[0])
+    last_a, last_s = 0.0, 0.0
+    first_x0 = None
+    for j in range(len(tf) - 1):
+        ka, kb = idx[j], idx[j + 1]
+        if kb <= ka:
+            continue
+        seg = slice(ka, kb)                               # increments ka .. kb-1 end at epoch kb
+        pa = m[j] + (p[ka] - pf[j])                       # epoch ka laid out from the surveyed fix j
+        target = m[j + 1, :2] - pa[:2] + (p[kb, :2] - pf[j + 1, :2])
+        sig_e = max(float(np.hypot(fsh[j], fsh[j + 1])), 1e-3)
+        prior = (max(float(sig_head[ka]), 1e-4), gyro_bias_sigma_radps, gyro_bias_rw_radps_rts, gyro_arw_radps_rthz,
+                 max(odo_scale_sigma, 1e-6))
+        a_i, sc = _fit_stretch(dr[seg], tm[seg], tf[j], target, sig_e, prior)
+        out_p[ka, :2] = pa[:2]
+        out_p[ka + 1:kb + 1, :2] = pa[:2] + np.cumsum(_apply_rotation(dr[seg], a_i, sc), axis=0)
+        ang[ka:kb] = a_i
+        # height: spread the misclosure linearly in distance
+        dh_a, dh_b = m[j, 2] - pf[j, 2], m[j + 1, 2] - pf[j + 1, 2]
+        fr = (dist[ka:kb + 1] - dist[ka]) / max(dist[kb] - dist[ka], 1e-9)
+        out_p[ka:kb + 1, 2] = p[ka:kb + 1, 2] + dh_a + fr * (dh_b - dh_a)
+        if first_x0 is None:
+            first_x0 = float(a_i[0])
+        last_a, last_s = float(a_i[-1]), sc
+    # after the last fix: start from it and continue the last stretch's correction (rotation held
+    # at its end value)
+    kl = idx[-1]
+    a_end = last_a
+    pl = m[-1] + (p[kl] - pf[-1])
+    out_p[kl] = pl
+    if kl < n - 1:
+        cor = _apply_rotation(dr[kl:], np.full(n - 1 - kl, a_end), last_s)
+        out_p[kl + 1:, :2] = pl[:2] + np.cumsum(cor, axis=0)
+        out_p[kl + 1:, 2] = p[kl + 1:, 2] + (pl[2] - p[kl, 2])
+    ang[kl:] = a_end
+    ang[:idx[0]] = 0.0 if first_x0 is None else first_x0
+
+    lat, lon, h = geo.enu_offset_to_geodetic(lat0, lon0, h0, out_p)
+    res = dict(table)
+    res["lat_rad"], res["lon_rad"], res["height_m"] = (np.ascontiguousarray(a, dtype=np.float64) for a in (lat, lon, h))
+    # heading clockwise from north: an estimated track rotated CCW by ang reads ang too little
+    res["heading_rad"] = np.mod(np.asarray(table["heading_rad"], float) + ang, 2 * np.pi)
+    c, s = _rot2(-ang)
+    ve, vn = np.asarray(table["vel_e_mps"], float), np.asarray(table["vel_n_mps"], float)
+    res["vel_e_mps"] = c * ve - s * vn
+    res["vel_n_mps"] = s * ve + c * vn
+    if "q_w" in table:
+        q = np.stack([table[f"q_{a}"] for a in "xyzw"], axis=1)
+        qz = np.stack([np.zeros(n), np.zeros(n), np.sin(-ang / 2), np.cos(-ang / 2)], axis=1)   # R_up(-ang)
+        qn = rot.quat_multiply(qz, q)
+        for i, a in enumerate("xyzw"):
+            res[f"q_{a}"] = np.ascontiguousarray(qn[:, i])
+    return res
