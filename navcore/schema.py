@@ -223,8 +223,8 @@ SLIPS = _register(Table(
      _f("t_end_s", "s", "end time"), _f("s_start_m", "m", "start arclength"), _f("s_end_m", "m", "end arclength"),
      _f("slip_distance_m", "m", "true contact-path distance minus wheel distance over the interval"),
      _f("slip_ratio", "1", "1 - wheel distance / true distance"),
-     Column("kind", "string", "1", "slip | liftoff")),
-    "Odometer slip / lift-off labels.",
+     Column("kind", "string", "1", "slip | liftoff | overread (the wheel rolled more than its contact travelled)")),
+    "Odometer slip / lift-off / over-read labels.",
     time_column="t_start_s",
 ))
 

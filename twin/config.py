@@ -29,6 +29,13 @@ class TwinConfig:
     wheel_contact_tol_m: float = 0.0005    # wheel/wall gap above which the wheel counts as lifted
     slip_threshold_mps: float = 0.02       # slip speed (true contact-path rate - rolled rate) that opens a slip
     slip_threshold_frac: float = 0.02      # ... or this fraction of the contact-path speed, whichever is larger
+    odo_label_tol_m: float = 1e-4          # label resolution: outside the slips labels, (rolled - contact path) stays
+    #                                        within this of its value at the end of the previous label (twin/truth.py);
+    #                                        0 = only the slip-speed and contact labels
+    overread_labels: int = 0               # 1: also write kind 'overread' rows (wheel ran ahead of its contact) to the
+    #                                        twin's slips table; 0: the table holds slip / liftoff only (what
+    #                                        scenarios/dataset.py checks) and the odometer model labels over-read
+    #                                        (a number: scenario files type-check twin keys as numbers)
     pendulum_model: str = "physics"        # 'physics' (pybullet joints)
 
 

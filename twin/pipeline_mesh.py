@@ -62,6 +62,26 @@ REPO_PIPELINES = Path(__file__).resolve().parents[1] / "pipelines"
 
 
 # ============================================================================ rings
+def bore_radius(cl: Centreline, s) -> np.ndarray:
+    """Inscribed bore radius of the mesh at arclengths ``s`` (face middles): ID/2, narrowed to
+    ID/2 - b on |s - s_w| <= w/6 at each girth weld s_w with linear ramps back to ID/2 at
+    |s - s_w| = w/2 (the ring stations of ``ring_stations`` sit on the profile's corners, so the
+    mesh is exactly this profile between rings)."""
+    spec = cl.spec
+    s = np.asarray(s, float)
+    r_in = 0.5 * spec.inner_diameter_m
+    welds = cl.weld_s()
+    if not len(welds) or spec.welds is None or spec.welds.bead_height_m <= 0.0:
+        return np.full(np.shape(s), r_in)
+    w, b = spec.welds.width_m, spec.welds.bead_height_m
+    flat = s.ravel()
+    j = np.searchsorted(welds, flat)             # nearest weld: welds[j - 1] or welds[j]
+    dmin = np.minimum(np.abs(flat - welds[np.clip(j - 1, 0, len(welds) - 1)]),
+                      np.abs(flat - welds[np.clip(j, 0, len(welds) - 1)]))
+    prof = np.clip((w / 2 - dmin) / (w / 3), 0.0, 1.0)
+    return (r_in - b * prof).reshape(np.shape(s))
+
+
 def ring_stations(cl: Centreline, s0: float, s1: float) -> tuple[np.ndarray, np.ndarray]:
     """Ring arclengths in [s0, s1] (one segment) and the inscribed bore radius at each."""
     spec = cl.spec
@@ -80,9 +100,8 @@ def ring_stations(cl: Centreline, s0: float, s1: float) -> tuple[np.ndarray, np.
     s = s0 + (s1 - s0) * np.arange(n + 1) / n
     s[-1] = s1
     welds = cl.weld_s()
-    radius = lambda x: np.full(np.shape(x), r_in)  # noqa: E731
     if len(welds) and spec.welds.bead_height_m > 0.0:
-        w, b = spec.welds.width_m, spec.welds.bead_height_m
+        w = spec.welds.width_m
         near = welds[(welds > s0 - w) & (welds < s1 + w)]
         extra = (near[:, None] + np.array([-w / 2, -w / 6, w / 6, w / 2])).ravel()
         extra = extra[(extra > s0) & (extra < s1)]
@@ -92,14 +111,7 @@ def ring_stations(cl: Centreline, s0: float, s1: float) -> tuple[np.ndarray, np.
             dist = np.min(np.abs(s[:, None] - extra[None, :]), axis=1)
             keep = (dist == 0.0) | (dist > 1e-3) | (s == s0) | (s == s1)
             s = s[keep]
-
-        def radius(x):  # noqa: F811
-            x = np.asarray(x, float)
-            dmin = np.min(np.abs(x[:, None] - welds[None, :]), axis=1)
-            prof = np.clip((w / 2 - dmin) / (w / 3), 0.0, 1.0)
-            return r_in - b * prof
-
-    return s, radius(s)
+    return s, bore_radius(cl, s)
 
 
 def section_mesh(cl: Centreline, s0: float, s1: float):

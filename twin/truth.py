@@ -15,13 +15,35 @@ Method (pure numpy/scipy, no pybullet):
 4. Arclength: nearest centreline station of the IMU point; geodetic through
    ``Centreline.world_to_geodetic`` (docs/conventions.md mapping).
 5. Odometer truth: the wheel centre by forward kinematics (base pose + arm angle); its contact
-   point is the wall point on the radial line from the nearest centreline station (exact for a
-   circular bore); ``wheel_distance_m`` = signed path length of the (low-passed) contact point,
-   ``wheel_rolled_m`` = wheel joint angle x radius. The wheel touches when its gap to the inscribed
-   wall is below ``wheel_contact_tol_m``.
-6. Slip intervals: where the slip speed d(distance - rolled)/dt exceeds max(slip_threshold_mps,
-   slip_threshold_frac x contact speed); labels give time, the wheel contact's arclength, slip
-   distance and ratio. Lift-off intervals from the contact state.
+   point is the foot of the centre on the nearest flat face of the meshed n-gon bore, at the
+   local inscribed radius with the weld-bead profile (``wall_contact``; blended between the two
+   faces in a vertex groove). ``wheel_distance_m`` = signed path length of that contact point
+   (the true distance the wheel's contact travels on the wall: in a bend it is not the
+   centreline arclength, and side scrub of a rolling pig counts), ``wheel_rolled_m`` = wheel joint
+   angle x radius (what an ideal encoder reads). The wheel touches when its gap to that face is
+   below ``wheel_contact_tol_m``. The contact point is not low-passed: the 10 Hz filter of the pose
+   smeared each 2 mm weld bead over +-50 ms and put +-2 mm transients into distance - rolled.
+6. Labels (slips table, (t_start, t_end] intervals, wheel-contact arclengths, slip distance =
+   contact-path distance - rolled, slip ratio = 1 - rolled / contact-path distance):
+   * ``slip``: the slip speed d(distance - rolled)/dt exceeds max(slip_threshold_mps,
+     slip_threshold_frac x contact speed);
+   * ``liftoff``: the wheel has no contact (its rolled distance may lag, never lead);
+   * ``overread``: the wheel rolled more than its contact travelled: a lift-off in which it ran
+     ahead (spun up by the weld bead it bounced off), and
+   * the drift cover (``_drift_cover``): everywhere else, any change of rolled - distance beyond
+     ``odo_label_tol_m`` is labelled, ``overread`` when the wheel ran ahead by more than the
+     tolerance in the interval, else ``slip`` (creep below the speed threshold, side scrub). The
+     main over-read is a mesh artefact: the sphere wheel on a flat facet of a pig rolled by phi
+     from the facet middle touches it at r cos(phi) from its axle and over-reads by
+     1/cos(phi) - 1 (up to 1/cos(pi/32) - 1 = 0.48 % on a 32-gon; 0.3-0.4 % measured on straights
+     where the pig rests 4-5 deg rolled, 80-90 mm per horizontal 90 deg bend, ~0.8 m over bends-v1 at
+     1 m/s); a round bore would give none. It is labelled, not corrected.
+   Outside the labels |(rolled - distance) - its value at the end of the previous label| <=
+   odo_label_tol_m (0.1 mm, a third of a 1024-count tick of a 5 cm wheel). ``overread`` rows are
+   written only with ``TwinConfig.overread_labels`` (default off: scenarios/dataset.py counts
+   slip / liftoff events only); without it the over-read intervals are left out of this table (a
+   spun-up lift-off stays ``liftoff``) and sensors.odometer labels them at tick level from the
+   truth columns.
 """
 from __future__ import annotations
 
@@ -84,6 +106,96 @@ def _runs(mask):
     return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1)))
 
 
+def wall_contact(cl, s, wc, wheel_radius, blend_m: float = 2e-4):
+    """Gap, wall contact point and centreline tangent of a sphere wheel centred at ``wc`` (N,3)
+    whose nearest centreline station is ``s``, on the meshed (faceted) bore.
+
+    The mesh ring is a regular n-gon (n = ``mesh.ring_vertices``) with face middles at angles
+    2 pi k / n from the frame's l axis towards u, each face at the local inscribed radius
+    ``twin.pipeline_mesh.bore_radius`` (weld beads included). A sphere on a flat face touches it at
+    the foot of the perpendicular from its centre, so the contact point is that foot on the
+    nearest face (not the point at ID/2 on the radial line through the centre: that point sits
+    ~ r_wheel sin(roll) off the real contact sideways and ignores the beads); in a vertex groove
+    (both neighbouring faces within ``blend_m`` of touching) the two feet are blended by gap so the
+    point does not jump between them. gap = face radius - centre height on the face normal - r.
+    """
+    from .pipeline_mesh import bore_radius
+
+    n = int(cl.spec.mesh.ring_vertices)
+    F = cl.frame(s)                                   # (N, 3, 3) columns t, l, u
+    tg = F[:, :, 0]
+    c = cl.position(s)
+    d = wc - c
+    d -= tg * np.einsum("ij,ij->i", d, tg)[:, None]
+    th = np.arctan2(np.einsum("ij,ij->i", d, F[:, :, 2]), np.einsum("ij,ij->i", d, F[:, :, 1]))
+    k0 = np.floor(th / (2.0 * np.pi / n))
+    R = bore_radius(cl, s)
+    gaps, feet = [], []
+    for k in (k0, k0 + 1.0):                          # the two faces either side of the centre's angle
+        a = k * (2.0 * np.pi / n)
+        e = np.cos(a)[:, None] * F[:, :, 1] + np.sin(a)[:, None] * F[:, :, 2]
+        h = np.einsum("ij,ij->i", d, e)
+        gaps.append(R - h - wheel_radius)
+        feet.append(c + d + (R - h)[:, None] * e)
+    w0 = np.clip(0.5 + (gaps[1] - gaps[0]) / (2.0 * blend_m), 0.0, 1.0)[:, None]
+    p = w0 * feet[0] + (1.0 - w0) * feet[1]
+    return np.minimum(gaps[0], gaps[1]), p, tg
+
+
+def _drift_cover(err, free, tol, back, settle):
+    """Intervals (a, m) (sample indices) that cover the drift of ``err`` on the ``free`` samples.
+
+    On each run of free samples the anchor is ``err`` at the sample before the run. Walking forward,
+    the first sample where |err - anchor| > tol opens an interval at the last sample that was still
+    within tol / 2 of the anchor; the interval closes at the first later sample m where ``err`` is
+    settled (within tol / 2 of err[m] on [m - back, m + settle]), which becomes the new anchor. Hence
+    outside the intervals |err - anchor| <= tol everywhere. An interval that does not settle before
+    the end of the free run closes at the run's last sample.
+    """
+    from scipy.ndimage import maximum_filter1d, minimum_filter1d
+
+    n = len(err)
+    settle += (back + settle) % 2                 # odd window [m - back, m + settle]
+    size = back + settle + 1
+    idx = np.clip(np.arange(n) + (settle - back) // 2, 0, n - 1)   # centred filter, shifted
+    hi = maximum_filter1d(err, size, mode="nearest")[idx]
+    lo = minimum_filter1d(err, size, mode="nearest")[idx]
+    settled = (hi - err <= 0.5 * tol) & (err - lo <= 0.5 * tol)
+    out = []
+    block = 4096
+    for a, b in _runs(free):
+        j = a
+        anchor = err[a - 1] if a > 0 else err[a]
+        near = a - 1 if a > 0 else a             # last index within tol / 2 of the anchor
+        while j < b:
+            found = -1
+            k = j
+            while k < b:                          # first exceedance in blocks
+                seg = np.abs(err[k:min(k + block, b)] - anchor)
+                hit = np.flatnonzero(seg > tol)
+                if len(hit):
+                    found = k + int(hit[0])
+                    close = np.flatnonzero(seg[: hit[0]] <= 0.5 * tol)
+                    if len(close):
+                        near = k + int(close[-1])
+                    break
+                close = np.flatnonzero(seg <= 0.5 * tol)
+                if len(close):
+                    near = k + int(close[-1])
+                k += block
+            if found < 0:
+                break
+            m = b - 1                             # first settled sample (in blocks: long lines have many labels)
+            for k in range(found, b, block):
+                st = np.flatnonzero(settled[k:min(k + block, b)])
+                if len(st):
+                    m = k + int(st[0])
+                    break
+            out.append((max(near, 0), m))
+            anchor, near, j = err[m], m, m + 1
+    return out
+
+
 def make_truth(res: RunResult, cl, pig: PigConfig, cfg: TwinConfig, bore_in: float):
     """Return (truth columns dict, events list, slips columns dict, diagnostics dict)."""
     from scipy.interpolate import make_interp_spline
@@ -133,22 +245,14 @@ def make_truth(res: RunResult, cl, pig: PigConfig, cfg: TwinConfig, bore_in: flo
 
     # ---- odometer truth at the physics rate
     hint_p = np.interp(t, st[:, 0], st[:, 1]) + (pig.arm_pivot_x_m - pig.arm_length_m)
-    R_in = 0.5 * bore_in
     N = len(t)
     s_w, gap = np.empty(N), np.empty(N)
     p_c, tg = np.empty((N, 3)), np.empty((N, 3))
     for a, b in _chunks(N):
         wc = wheel_centre(pig, bore_in, p_com[a:b], q[a:b], raw[a:b, 8])
         s_w[a:b] = cl.nearest_s(wc, s_hint=hint_p[a:b])
-        c_w = cl.position(s_w[a:b])
-        d = wc - c_w
-        tg[a:b] = cl.tangent(s_w[a:b])
-        d -= tg[a:b] * np.einsum("ij,ij->i", d, tg[a:b])[:, None]
-        dn = np.linalg.norm(d, axis=1)
-        gap[a:b] = R_in - (dn + pig.wheel_radius_m)
-        p_c[a:b] = c_w + R_in * (d / np.maximum(dn, 1e-9)[:, None])
+        gap[a:b], p_c[a:b], tg[a:b] = wall_contact(cl, s_w[a:b], wc, pig.wheel_radius_m)
     contact = gap < cfg.wheel_contact_tol_m
-    p_c = _lowpass(p_c, fs, cfg.truth_cutoff_hz)
     dp = np.diff(p_c, axis=0)
     seg = np.linalg.norm(dp, axis=1) * np.sign(np.einsum("ij,ij->i", dp, tg[1:]))
     del dp, tg
@@ -214,6 +318,7 @@ def make_truth(res: RunResult, cl, pig: PigConfig, cfg: TwinConfig, bore_in: flo
     # slip runs; runs that lose less than 2 cm (wheel bounces) do not bridge into a neighbour's interval
     runs = [(a, e) for a, e in _runs(v_slip > thr) if slip[min(e, len(t) - 1)] - slip[a] >= 0.02]
     merged = []
+    spans = []
     gap_steps = int(round(0.25 / dt))      # a brief regained grip does not split a slip interval
     for a, e in runs:
         if merged and a - merged[-1][1] <= gap_steps:
@@ -228,13 +333,46 @@ def make_truth(res: RunResult, cl, pig: PigConfig, cfg: TwinConfig, bore_in: flo
         if sd < 0.02 or dd <= 0:
             continue
         rows.append((t[a], t[e], s_w[a], s_w[e], sd, 1.0 - (rolled[e] - rolled[a]) / dd, "slip"))
+        spans.append((a, e))
     for a, e in _runs(~contact):
         if e - a < max(2, int(round(0.01 / dt))):
             continue
         e = min(e, len(t) - 1)
         dd = dist[e] - dist[a]
+        # a wheel that lost contact but ran ahead of its contact path (spun up by a weld bead it bounced
+        # off) over-read: labelled as such, so 'liftoff' (and 'slip') rows never hold an over-read
+        ahead = (cfg.overread_labels and cfg.odo_label_tol_m > 0
+                 and np.max(slip[a] - slip[a: e + 1]) > cfg.odo_label_tol_m)
         rows.append((t[a], t[e], s_w[a], s_w[e], slip[e] - slip[a],
-                     (1.0 - (rolled[e] - rolled[a]) / dd) if dd > 1e-6 else 0.0, "liftoff"))
+                     (1.0 - (rolled[e] - rolled[a]) / dd) if dd > 1e-6 else 0.0, "overread" if ahead else "liftoff"))
+        spans.append((a, e))
+    # drift cover: every other change of (rolled - contact path) beyond odo_label_tol_m is labelled, as
+    # 'overread' where the wheel rolled more than its contact travelled (facet tilt, bead bounces) and as
+    # 'slip' where it rolled less (creep below the slip-speed threshold, side scrub in bends)
+    if cfg.odo_label_tol_m > 0:
+        free = np.ones(len(t), bool)
+        for a, e in spans:
+            free[a + 1: e + 1] = False
+        err = rolled - dist
+        back = int(math.ceil(1.0 / (cfg.sensor_rate_hz * dt))) + 1      # one output sample before the end
+        settle = max(1, int(round(0.1 / dt)))
+        taken = {float(x[0]) for x in rows} | {float(x[1]) for x in rows}
+        for a, e in _drift_cover(err, free, cfg.odo_label_tol_m, back, settle):
+            if e <= a:
+                continue
+            dd = dist[e] - dist[a]
+            de = err[e] - err[a]
+            # 'slip' only where the wheel never ran ahead of its contact by more than the tolerance
+            kind = "overread" if np.max(err[a: e + 1] - err[a]) > cfg.odo_label_tol_m else "slip"
+            if kind == "overread" and not cfg.overread_labels:
+                continue
+            # a start / end on another label's start / end time moves 1 us later: each label keeps its own
+            # events (events_table would separate equal times by 1 us and break the label-event match)
+            t0 = float(t[a]) + (1e-6 if float(t[a]) in taken else 0.0)
+            t1 = float(t[e]) + (1e-6 if float(t[e]) in taken else 0.0)
+            taken |= {t0, t1}
+            rows.append((t0, t1, s_w[a], s_w[e], -de,
+                         (1.0 - (rolled[e] - rolled[a]) / dd) if abs(dd) > 1e-6 else 0.0, kind))
     rows.sort(key=lambda x: x[0])
     for j in range(1, len(rows)):          # the slips table needs strictly increasing start times
         if rows[j][0] <= rows[j - 1][0]:
