@@ -7,10 +7,18 @@ It integrates once (cumulative sum, O(N)) and evaluates the overlapping estimato
 
 at log-spaced cluster sizes m (O(N) each).
 
-``fit_noise(taus, adev)`` fits avar = N^2 / tau + (0.664 B)^2 + K^2 tau / 3 (IEEE Std 952 white
-noise N, flicker bias instability B, random walk K) by non-negative least squares on the relative
-residuals, weighted by the estimator's equivalent number of independent clusters, and returns
+``fit_noise(taus, adev, n_clusters)`` fits avar = N^2 / tau + (0.664 B)^2 + K^2 tau / 3 (IEEE Std
+952 white noise N, flicker bias instability B, random walk K; optionally with the exact shape of
+the bias term) by maximum likelihood: iteratively reweighted non-negative least squares with the
+equivalent degrees of freedom of the overlapping estimator (``edf_overlapping``, Howe-Allan-Barnes
+/ NIST SP 1065) for the noise mix at each tau, residuals relative to the model. It returns
 N [unit*sqrt(s)], B [unit], K [unit/sqrt(s)].
+
+``noise_crb(N, B, K, T, fs)`` is the Cramer-Rao bound of the relative 1-sigma error of N, B, K
+that ANY estimator can reach from a record of T seconds (Whittle likelihood of the rate PSD
+S(f) = N^2 + B^2 / (2 pi f) + K^2 / (2 pi f)^2 at f = k / T): it tells a statistics limit
+(record too short) from a method error. On the presets the Allan fit reaches 1.0-1.4x the bound
+for B and K (tests/test_sensors_allan.py has the numbers).
 """
 from __future__ import annotations
 
@@ -47,31 +55,101 @@ def allan_deviation(x, fs: float, taus=None, points_per_decade: int = 10, max_fr
     return ms / fs, adev, (n / ms).astype(float)
 
 
-def fit_noise(taus, adev, n_clusters=None, tau_min: float | None = None, tau_max: float | None = None) -> dict:
+def edf_overlapping(n_clusters):
+    """Equivalent degrees of freedom of the overlapping Allan variance, per noise type.
+
+    ``n_clusters`` = N / m (samples per averaging time) of ONE record. Columns: white rate noise
+    (white FM), flicker (bias instability, flicker FM), rate random walk (RW FM); the large-N forms
+    of the Howe-Allan-Barnes formulas (NIST SP 1065, Table 5 / IEEE Std 1139):
+    white 3(N/m)/2 - 2, flicker 5 (N/m)^2 / (4 (N/m + 3)), random walk N/m - 3 + 4 m/N.
+    The confidence interval of avar is then avar * edf / chi2(edf).
+    """
+    nc = np.maximum(np.asarray(n_clusters, dtype=float), 2.0)
+    white = np.maximum(1.5 * nc - 2.0, 1.0)
+    flicker = 5.0 * nc**2 / (4.0 * (nc + 3.0))
+    rw = np.maximum(nc - 3.0 + 4.0 / nc, 1.0)
+    return np.stack([white, flicker, rw], axis=-1)
+
+
+def fit_noise(taus, adev, n_clusters=None, tau_min: float | None = None, tau_max: float | None = None, *,
+              n_records: int = 1, bias_avar=None, max_iter: int = 50) -> dict:
     """Fit white noise N, bias instability B and random walk K to an Allan deviation curve.
 
     Returns {"N": .., "B": .., "K": .., "rms_rel": ..} (units: x*sqrt(s), x, x/sqrt(s)).
-    ``n_clusters`` (from ``allan_deviation``) weights each tau by its statistical reliability.
+
+    The model is avar = N^2 / tau + (0.664 B)^2 s(tau) + K^2 tau / 3 with s = 1 (IEEE Std 952 flat
+    flicker floor) unless ``bias_avar`` gives the shape of the bias-instability term (array over
+    ``taus`` or callable of tau, normalised so its floor is 1 - e.g. the Gauss-Markov-sum flicker
+    the simulator synthesises; it carries no magnitude, only the shape).
+
+    With ``n_clusters`` (from ``allan_deviation``; summed over records if ``adev`` is the mean of
+    ``n_records`` independent records) the fit is the maximum-likelihood fit of independent
+    chi-square distributed estimates: iteratively reweighted non-negative least squares of
+    (avar - model) / model weighted by the equivalent degrees of freedom of the overlapping
+    estimator (``edf_overlapping``) for the noise mix the current model predicts at each tau.
+    Dividing by the model, not by the measured value, avoids the downward bias of weighting
+    by the data. Without ``n_clusters``: unweighted relative least squares (exact curves).
     """
     taus = np.asarray(taus, dtype=float)
     avar = np.asarray(adev, dtype=float) ** 2
+    if bias_avar is None:
+        shape = np.ones_like(taus)
+    elif callable(bias_avar):
+        shape = np.asarray(bias_avar(taus), dtype=float)
+    else:
+        shape = np.asarray(bias_avar, dtype=float)
     m = np.ones(len(taus), dtype=bool)
     if tau_min is not None:
         m &= taus >= tau_min
     if tau_max is not None:
         m &= taus <= tau_max
-    taus, avar = taus[m], avar[m]
-    w = np.ones(len(taus)) if n_clusters is None else np.sqrt(np.asarray(n_clusters, float)[m])
-    basis = np.stack([1.0 / taus, np.ones_like(taus), taus / 3.0], axis=-1)
-    a = basis / avar[:, None] * w[:, None]
-    b = w.copy()
-    scale = np.sqrt(np.sum(a * a, axis=0))
-    scale[scale == 0] = 1.0
-    coef, _ = nnls(a / scale, b)
-    coef = coef / scale
-    model = basis @ coef
+    taus, avar, shape = taus[m], avar[m], shape[m]
+    basis = np.stack([1.0 / taus, shape, taus / 3.0], axis=-1)
+    edf = None
+    if n_clusters is not None:
+        nc = np.asarray(n_clusters, float)[m] / n_records
+        edf = n_records * edf_overlapping(nc)
+    model = avar.copy()
+    coef = None
+    for _ in range(max_iter if edf is not None else 1):
+        if edf is None:
+            e = np.ones(len(taus))
+        elif coef is None:
+            e = edf.min(axis=-1)
+        else:
+            # relative std of a sum of independent noise estimates <= sum of fraction / sqrt(edf)
+            frac = basis * coef / model[:, None]
+            e = 1.0 / np.sum(frac / np.sqrt(edf), axis=-1) ** 2
+        w = np.sqrt(e) / model
+        a = basis * w[:, None]
+        scale = np.sqrt(np.sum(a * a, axis=0))
+        scale[scale == 0] = 1.0
+        c, _ = nnls(a / scale, avar * w)
+        c = c / scale
+        done = coef is not None and np.allclose(c, coef, rtol=1e-7, atol=0.0)
+        coef, model = c, np.maximum(basis @ c, np.finfo(float).tiny)
+        if done:
+            break
     return {"N": float(np.sqrt(coef[0])), "B": float(np.sqrt(coef[1]) / BIAS_FLOOR), "K": float(np.sqrt(coef[2])),
             "rms_rel": float(np.sqrt(np.mean((model / avar - 1.0) ** 2)))}
+
+
+def noise_crb(N: float, B: float, K: float, T: float, fs: float, n_records: int = 1):
+    """Relative 1-sigma Cramer-Rao bounds (N, B, K) from ``n_records`` independent records of T s at fs Hz.
+
+    Whittle approximation: the periodogram of the rate at f_k = k / T (k = 1 .. T fs / 2) is
+    S(f_k) * chi2_2 / 2, so the Fisher information of (ln N^2, ln B^2, ln K^2) is
+    n_records * sum_k d_i d_j with d_i = S_i / S the share of each term. Terms that are zero get
+    an infinite bound. The bound for ln x^2 is halved for x.
+    """
+    f = np.arange(1, int(T * fs / 2) + 1) / float(T)
+    comps = np.stack([np.full_like(f, N**2), B**2 / (2 * np.pi * f), (K / (2 * np.pi * f)) ** 2])
+    live = np.array([N > 0, B > 0, K > 0])
+    out = np.full(3, np.inf)
+    d = comps[live] / comps.sum(axis=0)
+    cov = np.linalg.inv(n_records * d @ d.T)
+    out[live] = 0.5 * np.sqrt(np.diag(cov))
+    return out
 
 
 def fit_curve(taus, fit: dict):
