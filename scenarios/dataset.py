@@ -209,7 +209,7 @@ def check_labels(folder: Path, spec: dict) -> dict:
             okc = False
             break
     n_ev = int(np.sum(np.char.endswith(ev["event"].astype(str), "_start")
-                      & np.isin(ev["event"].astype(str), ["slip_start", "liftoff_start"])))
+                      & np.isin(ev["event"].astype(str), ["slip_start", "liftoff_start", "overread_start"])))
     res["slips_match_events"] = bool(okc and n_ev == len(sl["slip_id"]))
     res["n_slips"] = int(np.sum(sl["kind"] == "slip"))
     res["n_liftoffs"] = int(np.sum(sl["kind"] == "liftoff"))
