@@ -27,6 +27,8 @@ quaternions of C_nb).
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from navcore import geodesy as geo
@@ -56,11 +58,12 @@ def _heading_cov(ta, tb, s0, sb, q, arw):
             + q * q * (a * a * b / 2.0 - a ** 3 / 6.0) + arw * arw * a)
 
 
-def _fit_stretch(dr, tm, ta, target, sig_e, prior, n_max=800):
+def _fit_stretch(dr, tm, ta, target, sig_e, prior, mu0=0.0, n_max=800):
     """Posterior mean of the heading-error path delta(t) and the scale error s given the stretch's
-    misclosure (Gaussian conditioning; increments grouped into <= n_max blocks).
+    misclosure (Gaussian conditioning; increments grouped into <= n_max blocks). The prior of
+    delta has mean ``mu0`` (the previous stretch's end value) and covariance ``_heading_cov``.
 
-    Returns (delta at tm (len(dr),), s)."""
+    Returns (delta at tm (len(dr),), s, posterior variance of delta at the stretch's end)."""
     s0, sb, q, arw, ss = prior
     n = len(dr)
     k = max(1, int(np.ceil(n / n_max)))
@@ -68,23 +71,24 @@ def _fit_stretch(dr, tm, ta, target, sig_e, prior, n_max=800):
     pad = nb * k - n
     drp = np.vstack([dr, np.zeros((pad, 2))]).reshape(nb, k, 2).sum(axis=1)     # block increments
     tmp = np.concatenate([tm, np.full(pad, tm[-1])]).reshape(nb, k).mean(axis=1) - ta
-    delta_b = np.zeros(nb)
+    delta_b = np.full(nb, float(mu0))
     s = 0.0
     K = _heading_cov(tmp, tmp, s0, sb, q, arw)
     for _ in range(4):
-        # iterated (Gauss-Newton) MAP with the prior z = (delta, s) ~ N(0, diag(K, ss^2)):
-        # z+ = P J^T (J P J^T + R)^-1 (J z - mis(z)),  J = d mis / d z at the current z
+        # iterated (Gauss-Newton) MAP with the prior z = (delta, s) ~ N((mu0, 0), diag(K, ss^2)):
+        # z+ = mu + P J^T (J P J^T + R)^-1 (J (z - mu) - mis(z)),  J = d mis / d z at the current z
         cur = _apply_rotation(drp, delta_b, s)
         mis = cur.sum(axis=0) - target
         A = np.stack([cur[:, 1], -cur[:, 0]], axis=1)          # d cur_i / d delta_i = -(z x cur_i)
         c = -cur.sum(axis=0) / max(1.0 - s, 1e-9)             # d mis / d s
         KA = K @ A
         Ce = A.T @ KA + ss * ss * np.outer(c, c) + np.eye(2) * sig_e ** 2
-        w = np.linalg.solve(Ce, A.T @ delta_b + c * s - mis)
-        delta_b = KA @ w
+        w = np.linalg.solve(Ce, A.T @ (delta_b - mu0) + c * s - mis)
+        delta_b = mu0 + KA @ w
         s = ss * ss * float(c @ w)
+    var_end = float(K[-1, -1] - KA[-1] @ np.linalg.solve(Ce, KA[-1]))
     # delta at each original increment: interpolate the block values
-    return np.interp(tm - ta, tmp, delta_b), s
+    return np.interp(tm - ta, tmp, delta_b), s, max(var_end, 0.0)
 
 
 def adjust_to_fixes(table: dict, fixes: dict, *, gyro_bias_sigma_radps: float, gyro_bias_rw_radps_rts: float,
@@ -124,6 +128,7 @@ def adjust_to_fixes(table: dict, fixes: dict, *, gyro_bias_sigma_radps: float, g
     out_p[:idx[0] + 1] = p[:idx[0] + 1] + (m[0] - pf[0])
     last_a, last_s = 0.0, 0.0
     first_x0 = None
+    var_prev = 0.0
     for j in range(len(tf) - 1):
         ka, kb = idx[j], idx[j + 1]
         if kb <= ka:
@@ -132,9 +137,12 @@ def adjust_to_fixes(table: dict, fixes: dict, *, gyro_bias_sigma_radps: float, g
         pa = m[j] + (p[ka] - pf[j])                       # epoch ka laid out from the surveyed fix j
         target = m[j + 1, :2] - pa[:2] + (p[kb, :2] - pf[j + 1, :2])
         sig_e = max(float(np.hypot(fsh[j], fsh[j + 1])), 1e-3)
-        prior = (max(float(sig_head[ka]), 1e-4), gyro_bias_sigma_radps, gyro_bias_rw_radps_rts, gyro_arw_radps_rthz,
-                 max(odo_scale_sigma, 1e-6))
-        a_i, sc = _fit_stretch(dr[seg], tm[seg], tf[j], target, sig_e, prior)
+        # heading offset at the stretch's start: the previous stretch's end value and its posterior
+        # sigma (the first stretch: the filter's heading sigma)
+        s0 = max(float(sig_head[ka]), 1e-4) if first_x0 is None else max(math.sqrt(var_prev), 1e-5)
+        prior = (s0, gyro_bias_sigma_radps, gyro_bias_rw_radps_rts, gyro_arw_radps_rthz, max(odo_scale_sigma, 1e-6))
+        a_i, sc, var_prev = _fit_stretch(dr[seg], tm[seg], tf[j], target, sig_e, prior,
+                                         mu0=0.0 if first_x0 is None else last_a)
         out_p[ka, :2] = pa[:2]
         out_p[ka + 1:kb + 1, :2] = pa[:2] + np.cumsum(_apply_rotation(dr[seg], a_i, sc), axis=0)
         ang[ka:kb] = a_i
