@@ -18,6 +18,19 @@ Mapping (true sensor model, datasheet units -> what the filter assumes, SI; via
 
 Not represented in the filter (and so not in the matched model): scale factor, misalignment,
 nonlinearity, g-sensitivity, band limit and saturation of the IMU, odometer slip, pendulum swing.
+
+Why the pendulum swing is left out (issue 8 review, estimator with acceleration-compensated pendulums):
+in the twin's runs the swing is the pybullet pendulum joints' motion (``sensor_model.pendulum.use_model``
+is False, so the meta's ``natural_freq_hz`` / ``damping_ratio`` did NOT generate it). The twin pendulum's
+free-swing parameters (twin.pig: length 0.08 m, 0.2 kg, damping 0.006 N m s/rad -> 1.76 Hz, damping
+ratio 0.21, envelope time 1/(zeta w0) = 0.43 s) fix its bandwidth, but the amplitude is set by the
+excitation (weld bumps, bends, speed changes), which is no sensor parameter; and measured on the truth
+(joint angle minus atan2 of the ideal specific force, moving) the residual is 0.3-1.0 deg RMS (B2 up
+to 3 deg on a bend-slip-family-v1 run) with a 1/e correlation time of 0.04-0.1 s, which the free-swing
+envelope time does not predict. So no white-noise equivalent follows from the simulator's parameters
+alone and the matched model keeps the angle sensor's noise only (about 0.056 deg, 5-50x below the
+swing): a known weakness of this baseline, not patched by fitting. White-noise equivalents of a pig's
+aiding errors measured on a twin truth belong in a separate, documented noise file (``--noise``).
 """
 from __future__ import annotations
 

@@ -20,7 +20,21 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["TuneResult", "episode_cost", "objective", "tune", "evaluate_noise", "heldout_table"]
+__all__ = ["TuneResult", "episode_cost", "objective", "tune", "evaluate_noise", "heldout_table", "imu_range_check",
+           "heldout_aggregates", "SATURATION_FRAC", "SATURATION_RULE"]
+
+# Held-out validity rule (a fixed rule on the LOGS only, never on the estimator's results): a run
+# is invalid for its IMU when any gyro or accelerometer axis of the logged imu table has a sample AT
+# ITS RANGE LIMIT: |x| >= SATURATION_FRAC x range (the true sensor model's range, meta.json
+# sensor_model.imu.gyro.range_deg_s / accel.range_g) and exactly equal to the previous sample of
+# that axis (a clipped output is held constant; noise makes unclipped samples differ). The margin
+# covers the logger's static zero-offset removal (seed eq. 32: the clipped +-range is logged shifted
+# by minus the turn-on bias, 0.5 deg/s / 10 mg 1-sigma on the seed's IMU); the "held" condition
+# keeps a true rate that peaks just under the range (gym-bends-1mps-v1: 147.6 of 150 deg/s) valid.
+SATURATION_FRAC = 0.95
+SATURATION_RULE = ("invalid for the sensor: a logged gyro or accelerometer sample at its range limit, i.e. "
+                   f"|x| >= {SATURATION_FRAC:g} x range (meta.json sensor_model.imu) and held (equal to the "
+                   "previous sample of the axis)")
 
 
 @dataclass(frozen=True)
@@ -129,17 +143,69 @@ def evaluate_noise(env, noise, runs) -> list[dict]:
     return rows
 
 
-def heldout_table(results: dict) -> str:
-    """Markdown table: one row per held-out run, one column per configuration, plus means."""
+def imu_range_check(logs, frac: float = SATURATION_FRAC) -> dict:
+    """Samples of the logged gyro / accelerometer at the true sensor's range limit (the validity rule above).
+
+    ``logs``: estimator.io.Logs (``imu`` table and ``meta``). Returns ``{"valid", "gyro_at_limit",
+    "accel_at_limit", "gyro_range_radps", "accel_range_mps2", "max_abs_gyro_radps", "max_abs_accel_mps2"}``;
+    without a true sensor model in the meta (a real log) the check cannot be made and ``valid`` is None."""
+    imu_m = ((logs.meta or {}).get("sensor_model") or {}).get("imu") or {}
+    out = {"valid": None}
+    for kind, key, unit, col in (("gyro", "range_deg_s", math.pi / 180.0, "gyro_{}_radps"),
+                                 ("accel", "range_g", 9.80665, "accel_{}_mps2")):
+        rng = (imu_m.get(kind) or {}).get(key)
+        cols = [col.format(a) for a in "xyz"]
+        if rng is None or not all(c in logs.imu for c in cols):
+            return {"valid": None}
+        x = np.stack([np.asarray(logs.imu[c], float) for c in cols], 1)
+        lim = float(rng) * unit
+        at = np.abs(x[1:]) >= frac * lim
+        held = x[1:] == x[:-1]
+        name = "gyro_range_radps" if kind == "gyro" else "accel_range_mps2"
+        out.update({f"{kind}_at_limit": int(np.count_nonzero(at & held)), name: lim,
+                    f"max_abs_{kind}_{'radps' if kind == 'gyro' else 'mps2'}": float(np.abs(x).max())})
+    out["valid"] = out["gyro_at_limit"] == 0 and out["accel_at_limit"] == 0
+    return out
+
+
+def _gmean(x):
+    return float(np.exp(np.mean(np.log(x)))) if len(x) else float("nan")
+
+
+def heldout_aggregates(results: dict, valid=None) -> dict:
+    """Per configuration: geometric mean and median over ALL held-out runs, arithmetic mean over the
+    runs valid for the sensor (``valid[k]`` not False) and over all runs. ``valid``: one flag per run."""
+    out = {}
+    for n, rows in results.items():
+        e = np.array([r["horizontal_rms_m"] for r in rows], float)
+        ok = np.array([v is not False for v in (valid or [None] * len(e))], bool)
+        out[n] = {"geometric_mean_m": _gmean(e), "median_m": float(np.median(e)),
+                  "mean_valid_m": float(np.mean(e[ok])) if ok.any() else float("nan"),
+                  "mean_all_m": float(np.mean(e)), "n_runs": int(len(e)), "n_valid": int(ok.sum())}
+    return out
+
+
+def heldout_table(results: dict, valid=None) -> str:
+    """Markdown table: one row per held-out run (invalid runs marked), one column per configuration,
+    then median and geometric mean (all runs) and the arithmetic mean (valid runs; all runs)."""
     names = list(results)
     runs = [tuple(r["run"]) for r in results[names[0]]]
+    valid = list(valid) if valid is not None else [None] * len(runs)
     lines = ["| held-out run | " + " | ".join(f"{n} RMS [m]" for n in names) + " |",
              "|---|" + "---:|" * len(names)]
     for k, run in enumerate(runs):
-        lines.append(f"| {run[0]} #{run[1]} | " + " | ".join(f"{results[n][k]['horizontal_rms_m']:.3f}"
-                                                         for n in names) + " |")
-    for label, fn in (("mean", np.mean), ("median", np.median),
-                      ("geometric mean", lambda x: float(np.exp(np.mean(np.log(x)))))):
-        lines.append(f"| **{label}** | " + " | ".join(
-            f"**{fn([r['horizontal_rms_m'] for r in results[n]]):.3f}**" for n in names) + " |")
+        mark = " (invalid: IMU at range limit)" if valid[k] is False else ""
+        lines.append(f"| {run[0]} #{run[1]}{mark} | " + " | ".join(f"{results[n][k]['horizontal_rms_m']:.3f}"
+                                                                 for n in names) + " |")
+    agg = heldout_aggregates(results, valid)
+    n_inv = sum(v is False for v in valid)
+    rows = [("median", "median_m", True), ("geometric mean", "geometric_mean_m", True)]
+    if n_inv:
+        rows += [(f"mean (valid runs, {len(runs) - n_inv} of {len(runs)})", "mean_valid_m", False),
+                 ("mean (all runs)", "mean_all_m", False)]
+    else:
+        rows += [("mean", "mean_all_m", False)]
+    for label, key, bold in rows:
+        b = "**" if bold else ""
+        lines.append(f"| {b}{label}{b} | " + " | ".join(f"{b}{agg[n][key]:.3f}{b}" for n in names) + " |")
     return "\n".join(lines)

@@ -9,10 +9,15 @@ start, matched and tuned models on runs the tuner never saw and prints a before/
 The estimator options used while tuning must be the ones used afterwards: ``--filter`` and
 ``--smooth`` mean what they mean for ``pigtwin estimate``.
 
+The held-out table flags runs that are invalid for their IMU (a gyro or accelerometer held at its range
+limit in the logs, ``scenarios.tune.SATURATION_RULE``); the report's ``heldout.criterion`` is the issue-8
+comparison: tuned / matched geometric-mean horizontal RMS over all held-out runs, holding when <= 1.10.
+
 Example (the README's table)::
 
-    pigtwin tune gym-bends-1mps-v1 --seeds 1,2 --start matched --mis-set 10 --budget 60 \\
-        --holdout gym-bends-1mps-v1,gym-yang-1mps-v1 --holdout-seeds 101,102,103 --out tuned-noise.yaml
+    pigtwin tune gym-bends-1mps-v1 --seeds 1..4 --start matched --mis-set 10 --budget 100 --popsize 10 \\
+        --holdout gym-bends-1mps-v1,gym-yang-1mps-v1,bend-slip-family-v1 --holdout-seeds 101,102,103 \\
+        --out tuned-noise.yaml
 """
 from __future__ import annotations
 
@@ -59,6 +64,9 @@ def add_arguments(parser) -> None:
                         help="search range: multipliers 10**(+-range) of the start (default 2)")
     parser.add_argument("--filter", choices=("ukf", "ekf"), default="ukf")
     parser.add_argument("--smooth", action="store_true", help="tune the smoothed solution (pigtwin estimate --smooth)")
+    parser.add_argument("--heading-consider", action="store_true", dest="heading_consider",
+                        help="estimator option heading_consider=True (heading and z-gyro bias as Schmidt consider "
+                             "states) while tuning and in the held-out evaluation; default off, as pigtwin estimate")
     parser.add_argument("--segment-s", type=float, default=None, dest="segment_s",
                         help="train on segment episodes of this length instead of whole runs")
     parser.add_argument("--popsize", type=int, default=None, help="CMA-ES population (default 4 + 3 ln d)")
@@ -72,13 +80,12 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    import math
-
     from estimator.config import NoiseModel
     from navcore.schema import write_json_atomic
     from scenarios.gym_env import DEFAULT_PARAMS, NoiseTuningEnv
     from scenarios.matched import MIS_SET_PATTERNS, matched_noise_from_meta, mis_set
-    from scenarios.tune import evaluate_noise, heldout_table, tune
+    from scenarios.tune import (SATURATION_RULE, evaluate_noise, heldout_aggregates, heldout_table, imu_range_check,
+                                tune)
 
     if args.budget < 1:
         raise InputError(f"must be >= 1, got {args.budget}", field="--budget")
@@ -91,6 +98,8 @@ def run(args) -> int:
     seeds = _ints(args.seeds, "--seeds")
     params = tuple(p.strip() for p in args.params.split(",")) if args.params else DEFAULT_PARAMS
     est = {"filter": args.filter, "smooth": bool(args.smooth)}
+    if args.heading_consider:
+        est["heading_consider"] = True
     common = dict(params=params, log10_range=args.log10_range, estimator=est, family_seed=args.family_seed,
                   cache_dir=args.cache_dir)
     log = print
@@ -137,14 +146,31 @@ def run(args) -> int:
         log(f"tune: held-out evaluation on {len(hruns)} run(s) (simulated on a cache miss)")
         results = {"before": evaluate_noise(henv, start, hruns), "matched": evaluate_noise(henv, "matched", hruns),
                    "tuned": evaluate_noise(henv, res.noise, hruns)}
-        table = heldout_table(results)
-        gm = {k: math.exp(sum(math.log(r["horizontal_rms_m"]) for r in v) / len(v)) for k, v in results.items()}
+        # validity of each held-out run for its IMU, from the logs only (scenarios.tune: SATURATION_RULE)
+        checks = [imu_range_check(henv.get_run(s, i).logs) for s, i in hruns]
+        valid = [c["valid"] for c in checks]
+        table = heldout_table(results, valid)
+        agg = heldout_aggregates(results, valid)
+        gm = {k: v["geometric_mean_m"] for k, v in agg.items()}
+        ratio = gm["tuned"] / gm["matched"]
+        worse = sum(t["horizontal_rms_m"] > m["horizontal_rms_m"] for t, m in zip(results["tuned"], results["matched"]))
         report["heldout"] = {"runs": [list(henv.get_run(s, i).label) for s, i in hruns], "results": results,
-                             "geometric_mean_m": gm, "table_md": table,
-                             "tuned_vs_matched": gm["tuned"] / gm["matched"]}
+                             "validity": {"rule": SATURATION_RULE, "valid": valid, "checks": checks},
+                             "aggregates": agg, "geometric_mean_m": gm, "table_md": table,
+                             "tuned_vs_matched": ratio,
+                             "criterion": {"metric": "geometric mean over all held-out runs of the horizontal RMS "
+                                                     "error; holds when tuned <= 1.10 x matched",
+                                           "tuned_vs_matched": ratio, "holds": bool(ratio <= 1.10),
+                                           "median_ratio": agg["tuned"]["median_m"] / agg["matched"]["median_m"],
+                                           "mean_valid_ratio": agg["tuned"]["mean_valid_m"] / agg["matched"]["mean_valid_m"],
+                                           "tuned_worse_than_matched_runs": int(worse)}}
         log(table)
+        if any(v is False for v in valid):
+            log("tune: " + ", ".join(f"{r[0]} #{r[1]}" for r, v in zip(report["heldout"]["runs"], valid) if v is False)
+                + f": {SATURATION_RULE}; excluded from the arithmetic mean only")
         log(f"tune: held-out geometric-mean RMS: before {gm['before']:.3f} m, matched {gm['matched']:.3f} m, "
-            f"tuned {gm['tuned']:.3f} m (tuned/matched {gm['tuned'] / gm['matched']:.3f})")
+            f"tuned {gm['tuned']:.3f} m (tuned/matched {ratio:.3f}; criterion <= 1.10 "
+            f"{'holds' if ratio <= 1.10 else 'FAILS'}); tuned worse than matched on {worse} of {len(hruns)} runs")
     rp = args.out.with_name(args.out.stem + ".report.json")
     write_json_atomic(rp, report)
     log(f"tune: wrote {rp}")
