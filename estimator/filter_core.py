@@ -76,6 +76,25 @@ def _radii(lat):
     return a * (1.0 - e2) / (w2 * w), a / w
 
 
+@numba.njit(cache=True, inline="always")
+def _consider_save(x, P, cons, nc, kx, kP):
+    """Keep the consider states' means and covariance rows before an optimal update."""
+    for j in range(nc):
+        kx[j] = x[cons[j]]
+        for k in range(P.shape[0]):
+            kP[j, k] = P[cons[j], k]
+
+
+@numba.njit(cache=True, inline="always")
+def _consider_restore(x, P, cons, nc, kx, kP):
+    """Schmidt update = the optimal one, except that consider states keep their mean and their own
+    covariance block (their cross-covariances with the estimated states stay updated)."""
+    for j in range(nc):
+        x[cons[j]] = kx[j]
+        for j2 in range(nc):
+            P[cons[j], cons[j2]] = kP[j, cons[j2]]
+
+
 @numba.njit(cache=True)
 def run_closed_loop(t, dth, dvl, k0, dec, q0, v0, llh0, bias0, P0,
                     odo_v, odo_ok, pend, pend_ok, zupt, mark, mark_sig, mark_ok,
@@ -398,18 +417,10 @@ def run_closed_loop(t, dth, dvl, k0, dec, q0, v0, llh0, bias0, P0,
             ms = 0
             if m > 0:
                 nc = 0 if (use[4] == 1 and mark_ok[ep]) else n_cons
-                for jc in range(nc):
-                    kx_cons[jc] = xm[cons[jc]]
-                    for k in range(nx):
-                        kP_cons[jc, k] = Pm[cons[jc], k]
+                _consider_save(xm, Pm, cons, nc, kx_cons, kP_cons)
                 ms = ukf_update(xm, Pm, naug, sqrt_c, wm0, wc0, wi, C, vv, idx, m, zz, rr, glo, ghi,
                                 Zs, zhat, Pzz, Pxz, Lz, u, sel, nrm, xs, hv, R3, Ct, KT, Lm, xo)
-                # Schmidt update = the optimal one except that consider states keep their mean
-                # and their own covariance block (their cross-covariances are updated)
-                for jc in range(nc):
-                    xo[cons[jc]] = kx_cons[jc]
-                    for jc2 in range(nc):
-                        Pm[cons[jc], cons[jc2]] = kP_cons[jc, cons[jc2]]
+                _consider_restore(xo, Pm, cons, nc, kx_cons, kP_cons)
                 for a in range(m):
                     nrm_out[ep, idx[a]] = nrm[a]
                     flag_out[ep, idx[a]] = 1 if sel[a] == 1 else 2
@@ -464,15 +475,9 @@ def run_closed_loop(t, dth, dvl, k0, dec, q0, v0, llh0, bias0, P0,
                 nc = 0 if (use[4] == 1 and mark_ok[ep]) else n_cons
                 for a in range(m):
                     o = idx[a]
-                    for jc in range(nc):
-                        kx_cons[jc] = x[cons[jc]]
-                        for k in range(nx):
-                            kP_cons[jc, k] = P[cons[jc], k]
+                    _consider_save(x, P, cons, nc, kx_cons, kP_cons)
                     qn, S, ok = ekf_update_scalar(x, P, H[o], zz[a], rr[a], glo[a], ghi[a], ph, False)
-                    for jc in range(nc):
-                        x[cons[jc]] = kx_cons[jc]
-                        for jc2 in range(nc):
-                            P[cons[jc], cons[jc2]] = kP_cons[jc, cons[jc2]]
+                    _consider_restore(x, P, cons, nc, kx_cons, kP_cons)
                     nrm_out[ep, o] = qn
                     flag_out[ep, o] = 1 if ok else 2
                     if ok and smooth and not is_node:
