@@ -130,6 +130,13 @@ def bench_dataset(work: Path, runs: int) -> dict:
                 time.sleep(1.0)                                  # mid-run
                 killed_worker = ws[0]
                 os.kill(killed_worker, signal.SIGKILL)
+                # the drill checks that the death is detected and the run retried: give the pool
+                # time to notice (its failure record is written as it happens) before the group
+                # kill below, which fast runs would otherwise reach first
+                t_k = time.perf_counter()
+                while (proc.poll() is None and time.perf_counter() - t_k < 120
+                       and not list((b / "failures").glob("*.attempts.json"))):
+                    time.sleep(0.2)
     while proc.poll() is None and _count_done(b / "runs") < runs // 2:
         time.sleep(0.5)
     in_flight = len(list((b / "runs").glob(".tmp-*")))
