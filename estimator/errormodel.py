@@ -49,8 +49,8 @@ static-limit angles of docs/conventions.md: B1 is pitch only when roll is zero, 
 runner supplies a_b from the odometer and the gyros (along-track dv/dt, centripetal omega_z v and
 -omega_y v), never from the accelerometers, whose specific force is what the pendulum also feels:
 without it a pig in a bend reads the centripetal acceleration as roll (v^2 / (R g) rad), and the
-NHC then turns that false roll into a false heading rate. Residual swing is covered by the noise. Everything here is numba-compiled and
-callable from Python with float64 arrays.
+NHC then turns that false roll into a false heading rate. Residual swing is covered by the noise.
+Everything here is numba-compiled and callable from Python with float64 arrays.
 """
 from __future__ import annotations
 
@@ -72,6 +72,8 @@ OBS_NAMES = ("odometer", "nhc_y", "nhc_z", "pendulum_b1", "pendulum_b2", "zupt_e
              "marker_lat", "marker_lon", "marker_h")
 STATE_NAMES = ("psi_e", "psi_n", "psi_u", "dv_e", "dv_n", "dv_u", "dlat", "dlon", "dh",
                "eps_x", "eps_y", "eps_z", "nabla_x", "nabla_y", "nabla_z", "dk_odo")
+CONSIDER_STATES = (2, 11)   # psi_u (heading), eps_z (z-gyro bias): the Schmidt consider states
+PEND_G = 9.80665            # g that normalises the pendulums' kinematic acceleration (u = a_b / g)
 
 
 @numba.njit(cache=True)
@@ -258,6 +260,14 @@ def _atan2_small(y, x):
     return math.atan2(y, x)
 
 
+@numba.njit(cache=True, inline="always")
+def _pend_accel(v):
+    """(u_x, u_y, u_z) = a_b / g carried in v[3:6] (zero when v holds only the velocity)."""
+    if v.shape[0] >= 6:
+        return v[3], v[4], v[5]
+    return 0.0, 0.0, 0.0
+
+
 @numba.njit(cache=True)
 def observe(x, C, v, dpos_scale_ok, out, R3, Ct):
     """Nonlinear h(x) for all N_OBS observations at computed attitude C (C_nb) and velocity v.
@@ -288,9 +298,7 @@ def observe(x, C, v, dpos_scale_ok, out, R3, Ct):
     # (accurate to an ulp of the difference itself, which matters for alpha = 0.01 sigma points).
     # The pendulums hang along the specific force f_b / g = C[2, :] + a_b / g (a_b: kinematic
     # acceleration in body axes, v[3:6] = a_b / g when given; zero = the seed's static model).
-    ux, uy, uz = 0.0, 0.0, 0.0
-    if v.shape[0] >= 6:
-        ux, uy, uz = v[3], v[4], v[5]
+    ux, uy, uz = _pend_accel(v)
     at, bt, ac, bcc = Ct[2, 0] + ux, Ct[2, 2] + uz, C[2, 0] + ux, C[2, 2] + uz
     out[3] = _atan2_small(at * bcc - bt * ac, bt * bcc + at * ac)
     at, ac = Ct[2, 1] + uy, C[2, 1] + uy
@@ -325,9 +333,7 @@ def observe_jacobian(C, v, H):
     # pendulums: d/dpsi of atan2(Ct[2,0] + ux, Ct[2,2] + uz) with Ct = (I + [psi x]) C
     # (u = a_b / g = v[3:6] when given, see ``observe``)
     # row 2 of [psi x] C: (-psi_n) C[0,:] + psi_e C[1,:]
-    ux, uy, uz = 0.0, 0.0, 0.0
-    if v.shape[0] >= 6:
-        ux, uy, uz = v[3], v[4], v[5]
+    ux, uy, uz = _pend_accel(v)
     a, b = C[2, 0] + ux, C[2, 2] + uz
     den = a * a + b * b
     # dB1 = (b da - a db)/den ; da = -psi_n C00 + psi_e C10 ; db = -psi_n C02 + psi_e C12

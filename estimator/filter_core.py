@@ -27,7 +27,8 @@ import numba
 import numpy as np
 
 from .ekf import ekf_predict_csr, ekf_update_scalar
-from .errormodel import N_OBS, dcm_from_quat_nb, discretize_sparse, error_model_F, observe_jacobian
+from .errormodel import (CONSIDER_STATES, N_OBS, PEND_G, dcm_from_quat_nb, discretize_sparse, error_model_F,
+                         observe_jacobian)
 from .filter_linalg import chol_lower, chol_solve_vec, csr_rows, symmetrize
 from .mechanization import mech_step
 from .ukf import ukf_predict_csr, ukf_update
@@ -182,7 +183,7 @@ def run_closed_loop(t, dth, dvl, k0, dec, q0, v0, llh0, bias0, P0,
     # Schmidt "consider" states (heading psi_u, z-gyro bias eps_z): kept in the covariance but
     # never corrected by odometer / NHC / pendulum / ZUPT (only by marker fixes), see config
     n_cons = 2 if (use.shape[0] > 5 and use[5] == 1) else 0
-    cons = np.array([2, 11], np.int64)
+    cons = np.array(CONSIDER_STATES, np.int64)
     kx_cons = np.zeros(2)
     kP_cons = np.zeros((2, nx))
     vv = np.zeros(6)          # [v_n, a_b / g]: what the observation functions see (see errormodel.observe)
@@ -377,7 +378,7 @@ def run_closed_loop(t, dth, dvl, k0, dec, q0, v0, llh0, bias0, P0,
             vv[i] = v[i]
         if n_pcol >= 5:
             # a_b / g = (a_x, omega_z v_x, -omega_y v_x) / g with the navigator's forward speed
-            vbx = (C[0, 0] * v[0] + C[1, 0] * v[1] + C[2, 0] * v[2]) / 9.80665
+            vbx = (C[0, 0] * v[0] + C[1, 0] * v[1] + C[2, 0] * v[2]) / PEND_G
             vv[3] = pend[ep, 2]
             vv[4] = pend[ep, 4] * vbx
             vv[5] = -pend[ep, 3] * vbx

@@ -37,14 +37,9 @@ from navcore import rotations as rot
 __all__ = ["adjust_to_fixes"]
 
 
-def _rot2(a):
-    c, s = np.cos(a), np.sin(a)
-    return c, s
-
-
 def _apply_rotation(dr, ang, scale):
     """(1 - scale) R(-ang) dr for (n, 2) increments and (n,) angles."""
-    c, s = _rot2(-ang)
+    c, s = np.cos(ang), -np.sin(ang)
     x = c * dr[:, 0] - s * dr[:, 1]
     y = s * dr[:, 0] + c * dr[:, 1]
     return (1.0 - scale) * np.stack([x, y], axis=1)
@@ -156,14 +151,13 @@ def adjust_to_fixes(table: dict, fixes: dict, *, gyro_bias_sigma_radps: float, g
     # after the last fix: start from it and continue the last stretch's correction (rotation held
     # at its end value)
     kl = idx[-1]
-    a_end = last_a
     pl = m[-1] + (p[kl] - pf[-1])
     out_p[kl] = pl
     if kl < n - 1:
-        cor = _apply_rotation(dr[kl:], np.full(n - 1 - kl, a_end), last_s)
+        cor = _apply_rotation(dr[kl:], np.full(n - 1 - kl, last_a), last_s)
         out_p[kl + 1:, :2] = pl[:2] + np.cumsum(cor, axis=0)
         out_p[kl + 1:, 2] = p[kl + 1:, 2] + (pl[2] - p[kl, 2])
-    ang[kl:] = a_end
+    ang[kl:] = last_a
     ang[:idx[0]] = 0.0 if first_x0 is None else first_x0
 
     lat, lon, h = geo.enu_offset_to_geodetic(lat0, lon0, h0, out_p)
@@ -171,7 +165,7 @@ def adjust_to_fixes(table: dict, fixes: dict, *, gyro_bias_sigma_radps: float, g
     res["lat_rad"], res["lon_rad"], res["height_m"] = (np.ascontiguousarray(a, dtype=np.float64) for a in (lat, lon, h))
     # heading clockwise from north: an estimated track rotated CCW by ang reads ang too little
     res["heading_rad"] = np.mod(np.asarray(table["heading_rad"], float) + ang, 2 * np.pi)
-    c, s = _rot2(-ang)
+    c, s = np.cos(ang), -np.sin(ang)
     ve, vn = np.asarray(table["vel_e_mps"], float), np.asarray(table["vel_n_mps"], float)
     res["vel_e_mps"] = c * ve - s * vn
     res["vel_n_mps"] = s * ve + c * vn

@@ -19,13 +19,10 @@ from navcore import rotations as rot
 from navcore.errors import InputError
 
 from .config import EstimatorConfig
-from .errormodel import N_OBS, STATE_NAMES
+from .errormodel import CONSIDER_STATES, N_OBS, PEND_G, STATE_NAMES
 from .ukf import ukf_weights
 
 __all__ = ["Solution", "estimate", "prepare_observations", "pendulum_kinematics", "initial_covariance"]
-
-_G0 = 9.80665
-CONSIDER = [2, 11]   # psi_u (heading), eps_z (z-gyro bias): filter_core's Schmidt consider states
 
 OBS_GROUPS = {"odometer": [0], "nhc": [1, 2], "pendulum": [3, 4], "zupt": [5, 6, 7], "markers": [8, 9, 10]}
 
@@ -131,7 +128,7 @@ def pendulum_kinematics(logs, t_ep, cfg: EstimatorConfig, gyro_bias=None) -> np.
         to = np.asarray(odo["time_s"], float)
         do = np.asarray(odo["odo_distance_m"], float)
         d = lambda tt: np.interp(np.clip(tt, to[0], to[-1]), to, do)  # noqa: E731
-        out[:, 0] = (d(t_ep + w) - 2.0 * d(t_ep) + d(t_ep - w)) / (w * w) / _G0
+        out[:, 0] = (d(t_ep + w) - 2.0 * d(t_ep) + d(t_ep - w)) / (w * w) / PEND_G
     imu = _get(logs, "imu")
     ti = np.asarray(imu["time_s"], float)
     gb = np.zeros(3) if gyro_bias is None else np.asarray(gyro_bias, float).reshape(3)
@@ -271,14 +268,16 @@ def run_filter(t, dth, dvl, k0, dec, q0, v0, llh0, bias0, P0, obs, cfg: Estimato
         s_nodes = np.zeros((n_nodes + 1, nx))
         ps_nodes = np.zeros((n_nodes + 1, nx))
         backward_pass(node_a, node_J, node_W, n_nodes, P_last, s_nodes, ps_nodes)
-        if cfg.heading_consider and not (cfg.use_markers and not cfg.marker_adjust and np.any(obs["mark_ok"])):
-            # Schmidt consider states (heading, z-gyro bias) keep the filter's value in the smoother
-            # too; with marker fixes the smoother carries their heading information backwards
-            s_nodes[:, CONSIDER] = 0.0
+        # Schmidt consider states (heading, z-gyro bias) keep the filter's value in the smoother too;
+        # with in-filter marker fixes the smoother carries their heading information backwards
+        keep = cfg.heading_consider and not (use[4] == 1 and np.any(obs["mark_ok"]))
+        cons = list(CONSIDER_STATES)
+        if keep:
+            s_nodes[:, cons] = 0.0
         ne = node_epoch[:n_nodes + 1]
         s, ps = interpolate_corrections(ne, s_nodes, ps_nodes, dx, obs["t_ep"])
-        if cfg.heading_consider and not (cfg.use_markers and not cfg.marker_adjust and np.any(obs["mark_ok"])):
-            ps[:, CONSIDER] = dP[:, CONSIDER]
+        if keep:
+            ps[:, cons] = dP[:, cons]
         out.update(node_epoch=ne, s_nodes=s_nodes, ps_nodes=ps_nodes, s=s, ps=ps)
     return out
 
