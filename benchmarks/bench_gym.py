@@ -52,10 +52,11 @@ def _bench_env(filt: str, reps: int, scenario: str):
         times.append(time.perf_counter() - t)
         span = info["t_span_s"]
     # bare filter over the same epochs (no observation / reward work), from the same state
-    from estimator.runner import initial_covariance, run_filter
+    from estimator.runner import initial_covariance, run_filter, slice_observations
+    from estimator.stages import ImuInput, InitState
     run = env._run
     j0, j1 = env._seg[0]
-    obs = {k: v[j0:j1 + 1] for k, v in run.obs.items()}
+    obs = slice_observations(run.obs, j0, j1)
     cfg = env.cfg.replace(noise=env.base_noise(run))
     st = run.init.state
     bias = np.concatenate([run.init.gyro_bias, run.init.accel_bias, [0.0]])
@@ -63,8 +64,8 @@ def _bench_env(filt: str, reps: int, scenario: str):
     bare = []
     for _ in range(reps):
         t = time.perf_counter()
-        run_filter(run.t, run.dth, run.dvl, run.k0, run.dec, st.q_nb, st.vel_n,
-                   np.array([st.lat_rad, st.lon_rad, st.height_m]), bias, P0, obs, cfg, 1.0, False)
+        run_filter(ImuInput(run.t, run.dth, run.dvl), InitState(st.q_nb, st.vel_n,
+                   np.array([st.lat_rad, st.lon_rad, st.height_m]), bias, P0), obs, cfg, run.k0, run.dec, 1.0, False)
         bare.append(time.perf_counter() - t)
     whole = gym.make("pigtwin/NoiseTuning-v0", scenarios=[scenario], seeds=[1], segment_s=None,
                      base_noise="matched", estimator={"filter": filt, "smooth": False}).unwrapped

@@ -144,6 +144,118 @@ def _split_by_plane(phi, kap, lo, hi, max_dev):
     return cuts
 
 
+def _curvature_runs(k, step, max_radius_m, merge_m):
+    """[i0, i1] index runs where the curvature exceeds 1 / max_radius_m, gaps <= merge_m joined."""
+    above = k > 1.0 / max_radius_m
+    edge = np.diff(np.r_[0, above.astype(np.int8), 0])
+    runs = [[int(a0), int(b0) - 1] for a0, b0 in zip(np.flatnonzero(edge == 1), np.flatnonzero(edge == -1))]
+    merged = []
+    gap = max(1, int(round(merge_m / step)))
+    for r in runs:
+        if merged and r[0] - merged[-1][1] <= gap:
+            merged[-1][1] = r[1]
+        else:
+            merged.append(r)
+    return merged
+
+
+def _plane_vectors(cuts, i1, pad, kl, ku):
+    """Sub-run ends and each sub-run's mean curvature vector (left, up), away from its junctions."""
+    ends = cuts[1:] + [i1 + 1]
+    out = []
+    for j, c0 in enumerate(cuts):
+        c1 = ends[j]
+        lo_c, hi_c = c0 + pad, c1 - pad
+        if hi_c <= lo_c:
+            lo_c, hi_c = c0, c1
+        out.append(np.array([np.mean(kl[lo_c:hi_c]), np.mean(ku[lo_c:hi_c])]))
+    return ends, out
+
+
+def _plane_cuts(prof, phi, i0, i1, pad, max_dev):
+    """Where a curvature run splits into bends of different planes: (cuts, mean plane vectors)."""
+    k, kl, ku = prof["curvature_1pm"], prof["kappa_left_1pm"], prof["kappa_up_1pm"]
+    cuts = _split_by_plane(phi, k, i0, i1, max_dev)
+    # drop sub-runs shorter than the smoothing window (plane transitions): join them to the next
+    cuts = [c for j, c in enumerate(cuts) if j == 0 or c - cuts[j - 1] >= pad]
+    vec = []
+    # re-join neighbours whose mean planes agree (a noisy plane angle in a bend's tail can cut it)
+    while len(cuts) > 1:
+        ends, vec = _plane_vectors(cuts, i1, pad, kl, ku)
+        dif = [abs(math.remainder(math.atan2(vec[j][1], vec[j][0]) - math.atan2(vec[j - 1][1], vec[j - 1][0]),
+                                  2 * math.pi)) for j in range(1, len(cuts))]
+        j = int(np.argmin(dif))
+        if dif[j] >= max_dev:
+            break
+        cuts = cuts[:j + 1] + cuts[j + 2:]
+    if len(cuts) > 1:
+        # move each junction to the middle of the smoothed transition: where the curvature vector
+        # is the even blend of its neighbours' (least-squares weight w of bend A crosses 1/2)
+        ends, vec = _plane_vectors(cuts, i1, pad, kl, ku)
+        new_cuts = [cuts[0]]
+        for j in range(1, len(cuts)):
+            va, vb = vec[j - 1], vec[j]
+            dvec = va - vb
+            den = float(dvec @ dvec)
+            lo_w, hi_w = max(new_cuts[-1] + 1, cuts[j] - 2 * pad), min(ends[j] - 1, cuts[j] + 2 * pad)
+            c_new = cuts[j]
+            if den > 0 and hi_w > lo_w:
+                w = ((kl[lo_w:hi_w] - vb[0]) * dvec[0] + (ku[lo_w:hi_w] - vb[1]) * dvec[1]) / den
+                below = np.flatnonzero(w < 0.5)
+                if len(below):
+                    c_new = lo_w + int(below[0])
+            new_cuts.append(c_new)
+        cuts = new_cuts
+    return cuts, vec
+
+
+def _half_crossing(s, k, half, i_in, i_out):
+    """Linear interpolation of a half-height crossing of the curvature."""
+    if i_out < 0 or i_out >= len(s) or k[i_in] == k[i_out]:
+        return float(s[i_in])
+    f = (half - k[i_out]) / (k[i_in] - k[i_out])
+    return float(s[i_out] + f * (s[i_in] - s[i_out]))
+
+
+def _bend_angle_roll(prof, phi, bounds, j, single, a, b, step):
+    """Bend angle and plane roll of sub-bend j between ``bounds``."""
+    s, k, tang = prof["s_m"], prof["curvature_1pm"], prof["tangent"]
+    lo_i, hi_i = bounds[j], bounds[j + 1] - 1
+    seg_k = k[lo_i:hi_i + 1]
+    if single:
+        t0, t1 = tang[a], tang[b]
+        ang = math.acos(max(-1.0, min(1.0, float(t0 @ t1))))
+        left, up = _frame(t0[None, :])
+        d = t1 - t0
+        roll = math.atan2(float(d @ up[0]), float(d @ left[0]))
+    else:
+        ang = float(_trapz(seg_k, s[lo_i:hi_i + 1])) if hi_i > lo_i else 0.0
+        if j > 0:
+            ang += 0.5 * float(k[lo_i - 1] + k[lo_i]) * step  # the half interval at the junction
+        roll = math.atan2(float(np.sum(seg_k * np.sin(phi[lo_i:hi_i + 1]))),
+                          float(np.sum(seg_k * np.cos(phi[lo_i:hi_i + 1]))))
+    if roll <= -math.pi + 1e-9:
+        roll = math.pi
+    return ang, roll
+
+
+def _bend_extent(prof, bounds, j, half):
+    """(s0, s1): outer ends at the half-peak crossings, junctions between sub-bends at the split."""
+    s, k = prof["s_m"], prof["curvature_1pm"]
+    lo_i, hi_i = bounds[j], bounds[j + 1] - 1
+    if j == 0:
+        idx = np.flatnonzero(k[lo_i:hi_i + 1] >= half) + lo_i
+        s0 = _half_crossing(s, k, half, int(idx[0]), int(idx[0]) - 1)
+    else:
+        s0 = float(0.5 * (s[lo_i - 1] + s[lo_i]))
+    if j == len(bounds) - 2:
+        idx = np.flatnonzero(k[lo_i:hi_i + 1] >= half) + lo_i
+        s1 = _half_crossing(s, k, half, int(idx[-1]), int(idx[-1]) + 1)
+    else:
+        s1 = float(0.5 * (s[hi_i] + s[hi_i + 1]))
+    return s0, s1
+
+
 def detect_bends(solution_table, *, max_radius_m: float = 100.0, min_angle_deg: float = 2.0,
                  ds_m: float = 0.05, smooth_m: float = 0.2, merge_m: float = 0.3, plane_split_deg: float = 35.0,
                  profile: dict | None = None) -> dict:
@@ -155,130 +267,42 @@ def detect_bends(solution_table, *, max_radius_m: float = 100.0, min_angle_deg: 
     """
     prof = profile if profile is not None else curvature_profile(solution_table, ds_m=ds_m, smooth_m=smooth_m)
     s, k = prof["s_m"], prof["curvature_1pm"]
-    kl, ku = prof["kappa_left_1pm"], prof["kappa_up_1pm"]
-    phi = np.arctan2(ku, kl)
+    phi = np.arctan2(prof["kappa_up_1pm"], prof["kappa_left_1pm"])
     n = len(s)
     step = float(s[1] - s[0]) if n > 1 else ds_m
-    above = k > 1.0 / max_radius_m
-    edge = np.diff(np.r_[0, above.astype(np.int8), 0])
-    runs = [[int(a0), int(b0) - 1] for a0, b0 in zip(np.flatnonzero(edge == 1), np.flatnonzero(edge == -1))]
-    merged = []
-    gap = max(1, int(round(merge_m / step)))
-    for r in runs:
-        if merged and r[0] - merged[-1][1] <= gap:
-            merged[-1][1] = r[1]
-        else:
-            merged.append(r)
     pad = max(1, int(round(prof.get("smooth_m", smooth_m) / step)))
     names = ("bend_id", "s_start_m", "s_end_m", "angle_rad", "radius_m", "direction", "plane_roll_rad",
              "start_e_m", "start_n_m", "start_u_m", "end_e_m", "end_n_m", "end_u_m")
     cols = {c: [] for c in names}
-    tang = prof["tangent"]
     max_dev = math.radians(plane_split_deg)
-
-    def cross(half, i_in, i_out):  # linear interpolation of a half-height crossing
-        if i_out < 0 or i_out >= n or k[i_in] == k[i_out]:
-            return float(s[i_in])
-        f = (half - k[i_out]) / (k[i_in] - k[i_out])
-        return float(s[i_out] + f * (s[i_in] - s[i_out]))
-
-    for i0, i1 in merged:
+    for i0, i1 in _curvature_runs(k, step, max_radius_m, merge_m):
         a, b = max(0, i0 - pad), min(n - 1, i1 + pad)
-        cuts = _split_by_plane(phi, k, i0, i1, max_dev)
-        # drop sub-runs shorter than the smoothing window (plane transitions): join them to the next
-        cuts = [c for j, c in enumerate(cuts) if j == 0 or c - cuts[j - 1] >= pad]
-        # move each junction to the middle of the smoothed transition: where the curvature vector
-        # is the even blend of its neighbours' (least-squares weight w of bend A crosses 1/2)
-        def plane_vectors(cuts):
-            ends = cuts[1:] + [i1 + 1]
-            out = []
-            for j, c0 in enumerate(cuts):
-                c1 = ends[j]
-                lo_c, hi_c = c0 + pad, c1 - pad
-                if hi_c <= lo_c:
-                    lo_c, hi_c = c0, c1
-                out.append(np.array([np.mean(kl[lo_c:hi_c]), np.mean(ku[lo_c:hi_c])]))
-            return ends, out
-
-        vec = []
-        # re-join neighbours whose mean planes agree (a noisy plane angle in a bend's tail can cut it)
-        while len(cuts) > 1:
-            ends, vec = plane_vectors(cuts)
-            dif = [abs(math.remainder(math.atan2(vec[j][1], vec[j][0]) - math.atan2(vec[j - 1][1], vec[j - 1][0]),
-                                      2 * math.pi)) for j in range(1, len(cuts))]
-            j = int(np.argmin(dif))
-            if dif[j] >= max_dev:
-                break
-            cuts = cuts[:j + 1] + cuts[j + 2:]
-        if len(cuts) > 1:
-            ends, vec = plane_vectors(cuts)
-            new_cuts = [cuts[0]]
-            for j in range(1, len(cuts)):
-                va, vb = vec[j - 1], vec[j]
-                dvec = va - vb
-                den = float(dvec @ dvec)
-                lo_w, hi_w = max(new_cuts[-1] + 1, cuts[j] - 2 * pad), min(ends[j] - 1, cuts[j] + 2 * pad)
-                c_new = cuts[j]
-                if den > 0 and hi_w > lo_w:
-                    w = ((kl[lo_w:hi_w] - vb[0]) * dvec[0] + (ku[lo_w:hi_w] - vb[1]) * dvec[1]) / den
-                    below = np.flatnonzero(w < 0.5)
-                    if len(below):
-                        c_new = lo_w + int(below[0])
-                new_cuts.append(c_new)
-            cuts = new_cuts
+        cuts, vec = _plane_cuts(prof, phi, i0, i1, pad, max_dev)
         bounds = [a] + cuts[1:] + [b + 1]
         single = len(bounds) == 2
         for j in range(len(bounds) - 1):
-            lo_i, hi_i = bounds[j], bounds[j + 1] - 1
-            seg_k = k[lo_i:hi_i + 1]
-            if single:
-                t0, t1 = tang[a], tang[b]
-                ang = math.acos(max(-1.0, min(1.0, float(t0 @ t1))))
-                left, up = _frame(t0[None, :])
-                d = t1 - t0
-                roll = math.atan2(float(d @ up[0]), float(d @ left[0]))
-            else:
-                ang = float(_trapz(seg_k, s[lo_i:hi_i + 1])) if hi_i > lo_i else 0.0
-                if j > 0:
-                    ang += 0.5 * float(k[lo_i - 1] + k[lo_i]) * step  # the half interval at the junction
-                w = seg_k
-                roll = math.atan2(float(np.sum(w * np.sin(phi[lo_i:hi_i + 1]))),
-                                  float(np.sum(w * np.cos(phi[lo_i:hi_i + 1]))))
+            ang, roll = _bend_angle_roll(prof, phi, bounds, j, single, a, b, step)
             if math.degrees(ang) < min_angle_deg:
                 continue
-            if roll <= -math.pi + 1e-9:
-                roll = math.pi
             # half the plateau: the run's peak for a lone bend, the sub-bend's own mean curvature
             # (away from its junctions) when bends touch
+            seg_k = k[bounds[j]:bounds[j + 1]]
             half = 0.5 * (float(seg_k.max()) if single else float(np.hypot(*vec[j])))
-            # outer ends: half-peak crossings; junctions between sub-bends: the split point
-            if j == 0:
-                idx = np.flatnonzero(k[lo_i:hi_i + 1] >= half) + lo_i
-                s0 = cross(half, int(idx[0]), int(idx[0]) - 1)
-            else:
-                s0 = float(0.5 * (s[lo_i - 1] + s[lo_i]))
-            if j == len(bounds) - 2:
-                idx = np.flatnonzero(k[lo_i:hi_i + 1] >= half) + lo_i
-                s1 = cross(half, int(idx[-1]), int(idx[-1]) + 1)
-            else:
-                s1 = float(0.5 * (s[hi_i] + s[hi_i + 1]))
+            s0, s1 = _bend_extent(prof, bounds, j, half)
             if cols["s_end_m"] and s0 <= cols["s_end_m"][-1]:
                 s0 = cols["s_end_m"][-1] + 1e-6
             if s1 - s0 < 0.5 * step:   # swallowed by the previous bend's extent (touching runs)
                 continue
-            length = s1 - s0
             p0 = [np.interp(s0, s, prof[c]) for c in ("e_m", "n_m", "u_m")]
             p1 = [np.interp(s1, s, prof[c]) for c in ("e_m", "n_m", "u_m")]
             cols["bend_id"].append(len(cols["bend_id"]))
             cols["s_start_m"].append(s0)
             cols["s_end_m"].append(s1)
             cols["angle_rad"].append(ang)
-            cols["radius_m"].append(length / ang)
+            cols["radius_m"].append((s1 - s0) / ang)
             cols["direction"].append(_direction_name(roll))
             cols["plane_roll_rad"].append(roll)
-            for c, v in zip(("start_e_m", "start_n_m", "start_u_m"), p0):
-                cols[c].append(float(v))
-            for c, v in zip(("end_e_m", "end_n_m", "end_u_m"), p1):
+            for c, v in zip(("start_e_m", "start_n_m", "start_u_m", "end_e_m", "end_n_m", "end_u_m"), p0 + p1):
                 cols[c].append(float(v))
     out = {}
     for c, v in cols.items():

@@ -51,6 +51,13 @@ def _check_positive(obj, allow_zero=(), allow_inf=()):
             raise ValueError(f"{type(obj).__name__}.{f.name} must be > 0 (got {v})")
 
 
+# datasheet-unit inputs of NoiseModel.from_datasheet and their defaults (None: not given)
+DATASHEET_DEFAULTS = {"accel_vrw_mps_rth": None, "accel_noise_ug_rthz": None, "accel_bias_instability_mg": 1.0,
+                      "gyro_bias_tau_s": math.inf, "accel_bias_tau_s": math.inf, "gyro_bias_rw_deg_h_rth": 0.0,
+                      "accel_bias_rw_mg_rth": 0.0, "odometer_tick_m": None, "odometer_slip_sigma_mps": 0.0,
+                      "update_interval_s": 0.01}
+
+
 @dataclass(frozen=True)
 class NoiseModel:
     """What the filter assumes about the sensors (SI)."""
@@ -90,23 +97,32 @@ class NoiseModel:
 
     # ------------------------------------------------------------------ datasheet helper
     @classmethod
-    def from_datasheet(cls, *, gyro_arw_deg_rth: float, gyro_bias_instability_deg_h: float,
-                       accel_vrw_mps_rth: float | None = None, accel_noise_ug_rthz: float | None = None,
-                       accel_bias_instability_mg: float = 1.0, gyro_bias_tau_s: float = math.inf,
-                       accel_bias_tau_s: float = math.inf, gyro_bias_rw_deg_h_rth: float = 0.0,
-                       accel_bias_rw_mg_rth: float = 0.0, odometer_tick_m: float | None = None,
-                       odometer_slip_sigma_mps: float = 0.0, update_interval_s: float = 0.01,
-                       **kwargs) -> "NoiseModel":
-        """A matched noise model from datasheet-unit parameters.
+    def from_datasheet(cls, **sheet) -> "NoiseModel":
+        """A matched noise model from datasheet-unit parameters (keywords; defaults in
+        ``DATASHEET_DEFAULTS``).
 
-        gyro ARW [deg/sqrt(h)], gyro bias instability [deg/h] (the Gauss-Markov sigma, or the
-        constant-bias prior when ``gyro_bias_tau_s`` is inf), gyro bias random walk
-        [deg/h/sqrt(h)]; accelerometer VRW [m/s/sqrt(h)] or noise density [ug/sqrt(Hz)], bias
-        instability [mg], bias random walk [mg/sqrt(h)]; odometer tick [m] (quantisation noise of
-        a speed measured over ``update_interval_s``: tick / dt / sqrt(6) for two independent
-        uniform end-point errors, root-sum-squared with ``odometer_slip_sigma_mps``). Other
-        NoiseModel fields (SI) may be passed through ``kwargs``.
+        gyro ARW ``gyro_arw_deg_rth`` [deg/sqrt(h)], gyro bias instability
+        ``gyro_bias_instability_deg_h`` [deg/h] (the Gauss-Markov sigma, or the constant-bias prior
+        when ``gyro_bias_tau_s`` is inf), gyro bias random walk ``gyro_bias_rw_deg_h_rth``
+        [deg/h/sqrt(h)]; accelerometer VRW ``accel_vrw_mps_rth`` [m/s/sqrt(h)] or noise density
+        ``accel_noise_ug_rthz`` [ug/sqrt(Hz)] (exactly one), bias instability
+        ``accel_bias_instability_mg`` [mg], bias random walk ``accel_bias_rw_mg_rth`` [mg/sqrt(h)];
+        odometer tick ``odometer_tick_m`` [m] (quantisation noise of a speed measured over
+        ``update_interval_s``: tick / dt / sqrt(6) for two independent uniform end-point errors,
+        root-sum-squared with ``odometer_slip_sigma_mps``). Any other NoiseModel field (SI) is
+        passed through.
         """
+        d = dict(DATASHEET_DEFAULTS)
+        d.update(sheet)
+        if "gyro_arw_deg_rth" not in d or "gyro_bias_instability_deg_h" not in d:
+            raise ValueError("from_datasheet needs gyro_arw_deg_rth and gyro_bias_instability_deg_h")
+        keys = ("gyro_arw_deg_rth", "gyro_bias_instability_deg_h", "accel_vrw_mps_rth", "accel_noise_ug_rthz",
+                "accel_bias_instability_mg", "gyro_bias_tau_s", "accel_bias_tau_s", "gyro_bias_rw_deg_h_rth",
+                "accel_bias_rw_mg_rth", "odometer_tick_m", "odometer_slip_sigma_mps", "update_interval_s")
+        (gyro_arw_deg_rth, gyro_bias_instability_deg_h, accel_vrw_mps_rth, accel_noise_ug_rthz,
+         accel_bias_instability_mg, gyro_bias_tau_s, accel_bias_tau_s, gyro_bias_rw_deg_h_rth,
+         accel_bias_rw_mg_rth, odometer_tick_m, odometer_slip_sigma_mps, update_interval_s) = (d.pop(k) for k in keys)
+        kwargs = d
         if (accel_vrw_mps_rth is None) == (accel_noise_ug_rthz is None):
             raise ValueError("give exactly one of accel_vrw_mps_rth, accel_noise_ug_rthz")
         vrw = (accel_vrw_mps_rth / 60.0) if accel_vrw_mps_rth is not None else accel_noise_ug_rthz * 1e-6 * _G0

@@ -18,7 +18,9 @@ import math
 import numba
 import numpy as np
 
-from .mechanization import NavState, _dcm, _euler, _nav_rates, _qmul, _quat_from_rotvec
+from navcore.nbgeo import dcm_nb, euler_nb, quat_from_rotvec_nb, quat_mul_nb
+
+from .mechanization import NavState, _nav_rates
 
 
 @numba.njit(cache=True)
@@ -36,15 +38,15 @@ def _dr_loop(time_s, dtheta, dist, gb, q0, llh0, out_llh, out_v, out_q, out_e):
             bx = dtheta[k, 0] - gb[0] * dt
             by = dtheta[k, 1] - gb[1] * dt
             bz = dtheta[k, 2] - gb[2] * dt
-            ax, ay, az, aw = _quat_from_rotvec(bx, by, bz)
-            nx, ny, nz, nw = _quat_from_rotvec(-en_x * dt, -(ie_y + en_y) * dt, -(ie_z + en_z) * dt)
+            ax, ay, az, aw = quat_from_rotvec_nb(bx, by, bz)
+            nx, ny, nz, nw = quat_from_rotvec_nb(-en_x * dt, -(ie_y + en_y) * dt, -(ie_z + en_z) * dt)
             # half-step attitude for laying the distance increment
-            hx, hy, hz, hw = _quat_from_rotvec(0.5 * bx, 0.5 * by, 0.5 * bz)
-            mx, my, mz, mw = _qmul(qx, qy, qz, qw, hx, hy, hz, hw)
-            c00, c01, c02, c10, c11, c12, c20, c21, c22 = _dcm(mx, my, mz, mw)
+            hx, hy, hz, hw = quat_from_rotvec_nb(0.5 * bx, 0.5 * by, 0.5 * bz)
+            mx, my, mz, mw = quat_mul_nb(qx, qy, qz, qw, hx, hy, hz, hw)
+            c00, c01, c02, c10, c11, c12, c20, c21, c22 = dcm_nb(mx, my, mz, mw)
             de, dn, du = c00 * dd, c10 * dd, c20 * dd
-            tx, ty, tz, tw = _qmul(qx, qy, qz, qw, ax, ay, az, aw)
-            qx, qy, qz, qw = _qmul(nx, ny, nz, nw, tx, ty, tz, tw)
+            tx, ty, tz, tw = quat_mul_nb(qx, qy, qz, qw, ax, ay, az, aw)
+            qx, qy, qz, qw = quat_mul_nb(nx, ny, nz, nw, tx, ty, tz, tw)
             r = 1.0 / math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
             qx, qy, qz, qw = qx * r, qy * r, qz * r, qw * r
             lat += dn / (m + h)
@@ -55,7 +57,7 @@ def _dr_loop(time_s, dtheta, dist, gb, q0, llh0, out_llh, out_v, out_q, out_e):
         out_llh[k, 0], out_llh[k, 1], out_llh[k, 2] = lat, lon, h
         out_v[k, 0], out_v[k, 1], out_v[k, 2] = ve, vn, vu
         out_q[k, 0], out_q[k, 1], out_q[k, 2], out_q[k, 3] = qx, qy, qz, qw
-        r_, p_, y_ = _euler(qx, qy, qz, qw)
+        r_, p_, y_ = euler_nb(qx, qy, qz, qw)
         out_e[k, 0], out_e[k, 1], out_e[k, 2] = r_, p_, y_
 
 

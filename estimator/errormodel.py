@@ -32,24 +32,9 @@ noise coefficient T = (I + F dt / 2) G dt acting on the per-interval noise W of 
 Qw = diag(ARW^2, VRW^2) / dt (the seed's augmented process-noise states); bias driving noise is
 additive, Q_add = diag(psd) dt.
 
-Observations (seed eq. 12, each switchable; all "computed minus measured" except the pendulums,
-which follow the seed's "B - Pitch"):
-
-    0  v_x^b - v_odo      h = v_x^b(C_c, v_c) - (1 + dk) v_x^b(C_true, v_c - dv)
-    1  v_y^b              h = v_y^b(C_c, v_c) - v_y^b(C_true, v_c - dv)
-    2  v_z^b              (idem, z)
-    3  B1 - B1(C_c)       h = B1(C_true) - B1(C_c),  B1(C) = atan2(C[2,0] + a_x/g, C[2,2] + a_z/g)
-    4  B2 - B2(C_c)       h = B2(C_true) - B2(C_c),  B2(C) = atan2(C[2,1] + a_y/g, C[2,2] + a_z/g)
-    5-7  ZUPT: v_c        h = dv
-    8-10 marker: llh_c - llh_marker,  h = [dlat, dlon, dh]
-
-The pendulum functions are the angles of the specific force f_b = a_b - C_bn g_n in body axes, i.e.
-the direction a settled pendulum hangs in. With a_b = 0 they are the seed's static model (the exact
-static-limit angles of docs/conventions.md: B1 is pitch only when roll is zero, B2 is roll). The
-runner supplies a_b from the odometer and the gyros (along-track dv/dt, centripetal omega_z v and
--omega_y v), never from the accelerometers, whose specific force is what the pendulum also feels:
-without it a pig in a bend reads the centripetal acceleration as roll (v^2 / (R g) rad), and the
-NHC then turns that false roll into a false heading rate. Residual swing is covered by the noise.
+Observations (seed eq. 12: odometer, NHC, pendulums; plus ZUPT and surveyed fixes) are one
+module each in ``estimator.observations`` (prediction h, Jacobian H, noise, gate, time-reversal
+parity, log columns), collected by the registry there.
 Everything here is numba-compiled and callable from Python with float64 arrays.
 """
 from __future__ import annotations
@@ -59,76 +44,14 @@ import math
 import numba
 import numpy as np
 
-from navcore import geodesy as _geo
+from navcore.nbgeo import OMEGA_IE as _W
+from navcore.nbgeo import normal_gravity_nb, radii_nb
 
 from .filter_linalg import csr_rows
 
-_A = float(_geo.A)
-_E2 = float(_geo.E2)
-_W = float(_geo.OMEGA_IE)
-
-N_OBS = 11
-OBS_NAMES = ("odometer", "nhc_y", "nhc_z", "pendulum_b1", "pendulum_b2", "zupt_e", "zupt_n", "zupt_u",
-             "marker_lat", "marker_lon", "marker_h")
 STATE_NAMES = ("psi_e", "psi_n", "psi_u", "dv_e", "dv_n", "dv_u", "dlat", "dlon", "dh",
                "eps_x", "eps_y", "eps_z", "nabla_x", "nabla_y", "nabla_z", "dk_odo")
 CONSIDER_STATES = (2, 11)   # psi_u (heading), eps_z (z-gyro bias): the Schmidt consider states
-PEND_G = 9.80665            # g that normalises the pendulums' kinematic acceleration (u = a_b / g)
-
-
-@numba.njit(cache=True)
-def _radii(lat):
-    s = math.sin(lat)
-    w2 = 1.0 - _E2 * s * s
-    w = math.sqrt(w2)
-    return _A * (1.0 - _E2) / (w2 * w), _A / w
-
-
-@numba.njit(cache=True)
-def _gravity(lat, h):
-    # same formula as navcore.geodesy.normal_gravity
-    s2 = math.sin(lat) ** 2
-    g0 = 9.7803253359 * (1.0 + 0.00193185265241 * s2) / math.sqrt(1.0 - _E2 * s2)
-    f = 1.0 / 298.257223563
-    mr = _W ** 2 * _A ** 2 * (_A * (1.0 - f)) / 3.986004418e14
-    return g0 * (1.0 - 2.0 / _A * (1.0 + f + mr - 2.0 * f * s2) * h + 3.0 * h * h / (_A * _A))
-
-
-@numba.njit(cache=True)
-def dcm_from_quat_nb(q, C):
-    x, y, z, w = q[0], q[1], q[2], q[3]
-    C[0, 0] = 1.0 - 2.0 * (y * y + z * z)
-    C[0, 1] = 2.0 * (x * y - z * w)
-    C[0, 2] = 2.0 * (x * z + y * w)
-    C[1, 0] = 2.0 * (x * y + z * w)
-    C[1, 1] = 1.0 - 2.0 * (x * x + z * z)
-    C[1, 2] = 2.0 * (y * z - x * w)
-    C[2, 0] = 2.0 * (x * z - y * w)
-    C[2, 1] = 2.0 * (y * z + x * w)
-    C[2, 2] = 1.0 - 2.0 * (x * x + y * y)
-
-
-@numba.njit(cache=True)
-def rotvec_dcm_nb(px, py, pz, R):
-    """Exact rotation matrix exp([p x]) (Rodrigues), stable near zero."""
-    th2 = px * px + py * py + pz * pz
-    if th2 < 1e-4:
-        # series exact to double precision below 0.01 rad (next terms ~ th^8 / 9!)
-        a = 1.0 - th2 / 6.0 * (1.0 - th2 / 20.0 * (1.0 - th2 / 42.0))
-        b = 0.5 - th2 / 24.0 * (1.0 - th2 / 30.0 * (1.0 - th2 / 56.0))
-    else:
-        th = math.sqrt(th2)
-        a = math.sin(th) / th
-        b = (1.0 - math.cos(th)) / th2
-    R[0, 0] = 1.0 - b * (py * py + pz * pz)
-    R[0, 1] = -a * pz + b * px * py
-    R[0, 2] = a * py + b * px * pz
-    R[1, 0] = a * pz + b * px * py
-    R[1, 1] = 1.0 - b * (px * px + pz * pz)
-    R[1, 2] = -a * px + b * py * pz
-    R[2, 0] = -a * py + b * px * pz
-    R[2, 1] = a * px + b * py * pz
-    R[2, 2] = 1.0 - b * (px * px + py * py)
 
 
 @numba.njit(cache=True)
@@ -143,14 +66,14 @@ def error_model_F(C, v, llh, f_n, tau_g, tau_a, w_sign, F, G):
     F[:, :] = 0.0
     G[:, :] = 0.0
     lat, h = llh[0], llh[2]
-    m, n = _radii(lat)
+    m, n = radii_nb(lat)
     mh = m + h
     nh = n + h
     cl = math.cos(lat)
     sl = math.sin(lat)
     tl = sl / cl
     ve, vn = v[0], v[1]
-    g = _gravity(lat, h)
+    g = normal_gravity_nb(lat, h)
     wie_y = w_sign * _W * cl
     wie_z = w_sign * _W * sl
     wen_x = -vn / mh
@@ -245,109 +168,6 @@ def discretize_sparse(F, G, dt, Phi, Gam, work, cnt, idx, val):
             Gam[i, j] = s * dt
 
 
-@numba.njit(cache=True)
-def _wrap(a):
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
-@numba.njit(cache=True, inline="always")
-def _atan2_small(y, x):
-    """atan2(y, x); a series when |y| << x (error < 1e-22 for |y/x| < 1e-2)."""
-    if x > 0.0 and abs(y) < 1e-2 * x:
-        u = y / x
-        u2 = u * u
-        return u * (1.0 - u2 * (1.0 / 3.0 - u2 * (0.2 - u2 * (1.0 / 7.0 - u2 / 9.0))))
-    return math.atan2(y, x)
-
-
-@numba.njit(cache=True, inline="always")
-def _pend_accel(v):
-    """(u_x, u_y, u_z) = a_b / g carried in v[3:6] (zero when v holds only the velocity)."""
-    if v.shape[0] >= 6:
-        return v[3], v[4], v[5]
-    return 0.0, 0.0, 0.0
-
-
-@numba.njit(cache=True)
-def observe(x, C, v, dpos_scale_ok, out, R3, Ct):
-    """Nonlinear h(x) for all N_OBS observations at computed attitude C (C_nb) and velocity v.
-
-    ``out`` receives the 11 values; R3, Ct are 3x3 scratch. ``dpos_scale_ok`` is unused (kept for
-    a stable signature). With x = 0 every h is exactly 0.
-    """
-    nx = x.shape[0]
-    rotvec_dcm_nb(x[0], x[1], x[2], R3)
-    for i in range(3):
-        for j in range(3):
-            Ct[i, j] = R3[i, 0] * C[0, j] + R3[i, 1] * C[1, j] + R3[i, 2] * C[2, j]
-    vte = v[0] - x[3]
-    vtn = v[1] - x[4]
-    vtu = v[2] - x[5]
-    dk = x[15] if nx > 15 else 0.0
-    # body velocities: C^T v
-    bc0 = C[0, 0] * v[0] + C[1, 0] * v[1] + C[2, 0] * v[2]
-    bc1 = C[0, 1] * v[0] + C[1, 1] * v[1] + C[2, 1] * v[2]
-    bc2 = C[0, 2] * v[0] + C[1, 2] * v[1] + C[2, 2] * v[2]
-    bt0 = Ct[0, 0] * vte + Ct[1, 0] * vtn + Ct[2, 0] * vtu
-    bt1 = Ct[0, 1] * vte + Ct[1, 1] * vtn + Ct[2, 1] * vtu
-    bt2 = Ct[0, 2] * vte + Ct[1, 2] * vtn + Ct[2, 2] * vtu
-    out[0] = bc0 - (1.0 + dk) * bt0
-    out[1] = bc1 - bt1
-    out[2] = bc2 - bt2
-    # angle differences atan2(a_t, b_t) - atan2(a_c, b_c) in (-pi, pi], computed as one atan2
-    # (accurate to an ulp of the difference itself, which matters for alpha = 0.01 sigma points).
-    # The pendulums hang along the specific force f_b / g = C[2, :] + a_b / g (a_b: kinematic
-    # acceleration in body axes, v[3:6] = a_b / g when given; zero = the seed's static model).
-    ux, uy, uz = _pend_accel(v)
-    at, bt, ac, bcc = Ct[2, 0] + ux, Ct[2, 2] + uz, C[2, 0] + ux, C[2, 2] + uz
-    out[3] = _atan2_small(at * bcc - bt * ac, bt * bcc + at * ac)
-    at, ac = Ct[2, 1] + uy, C[2, 1] + uy
-    out[4] = _atan2_small(at * bcc - bt * ac, bt * bcc + at * ac)
-    out[5] = x[3]
-    out[6] = x[4]
-    out[7] = x[5]
-    out[8] = x[6]
-    out[9] = x[7]
-    out[10] = x[8]
-
-
-@numba.njit(cache=True)
-def observe_jacobian(C, v, H):
-    """Analytic Jacobian of ``observe`` at x = 0 (H: N_OBS x nx, overwritten)."""
-    nx = H.shape[1]
-    H[:, :] = 0.0
-    # v_b(true) = C^T (I - [psi x]) (v - dv) = C^T v - C^T dv - C^T (psi x v)
-    # h_{0..2} = C^T dv + C^T (psi x v) = C^T dv - C^T [v x] psi ;  (odometer also + dk * v_b)
-    vx, vy, vz = v[0], v[1], v[2]
-    # -[v x] = [[0, vz, -vy], [-vz, 0, vx], [vy, -vx, 0]]
-    for r in range(3):
-        c0, c1, c2 = C[0, r], C[1, r], C[2, r]   # row r of C^T
-        H[r, 0] = c1 * (-vz) + c2 * vy
-        H[r, 1] = c0 * vz + c2 * (-vx)
-        H[r, 2] = c0 * (-vy) + c1 * vx
-        H[r, 3] = c0
-        H[r, 4] = c1
-        H[r, 5] = c2
-    if nx > 15:
-        H[0, 15] = -(C[0, 0] * v[0] + C[1, 0] * v[1] + C[2, 0] * v[2])
-    # pendulums: d/dpsi of atan2(Ct[2,0] + ux, Ct[2,2] + uz) with Ct = (I + [psi x]) C
-    # (u = a_b / g = v[3:6] when given, see ``observe``)
-    # row 2 of [psi x] C: (-psi_n) C[0,:] + psi_e C[1,:]
-    ux, uy, uz = _pend_accel(v)
-    a, b = C[2, 0] + ux, C[2, 2] + uz
-    den = a * a + b * b
-    # dB1 = (b da - a db)/den ; da = -psi_n C00 + psi_e C10 ; db = -psi_n C02 + psi_e C12
-    H[3, 0] = (b * C[1, 0] - a * C[1, 2]) / den
-    H[3, 1] = (-b * C[0, 0] + a * C[0, 2]) / den
-    a2 = C[2, 1] + uy
-    den2 = a2 * a2 + b * b
-    H[4, 0] = (b * C[1, 1] - a2 * C[1, 2]) / den2
-    H[4, 1] = (-b * C[0, 1] + a2 * C[0, 2]) / den2
-    for i in range(3):
-        H[5 + i, 3 + i] = 1.0
-        H[8 + i, 6 + i] = 1.0
-
-
 # ----------------------------------------------------------------------------- numpy helpers
 def continuous_model(C, v, llh, f_n, nx=15, tau_g=np.inf, tau_a=np.inf, w_sign=1.0):
     """(F, G) as new numpy arrays (convenience wrapper for tests and plots)."""
@@ -377,16 +197,3 @@ def process_noise(noise, dt, nx=15):
     if nx > 15:
         qa[15, 15] = noise.odo_scale_rw_rts ** 2 * dt
     return qw, qa
-
-
-def observe_np(x, C, v):
-    out = np.zeros(N_OBS)
-    observe(np.asarray(x, float), np.ascontiguousarray(C, float), np.asarray(v, float), True, out,
-            np.zeros((3, 3)), np.zeros((3, 3)))
-    return out
-
-
-def jacobian_np(C, v, nx=15):
-    H = np.zeros((N_OBS, nx))
-    observe_jacobian(np.ascontiguousarray(C, float), np.asarray(v, float), H)
-    return H

@@ -35,17 +35,10 @@ import numba
 from navcore import geodesy as _geo
 from navcore import rotations as _rot
 
-# constants copied as plain floats so numba freezes them into the machine code
-_A = float(_geo.A)
-_F = float(_geo.F)
-_E2 = float(_geo.E2)
-_W = float(_geo.OMEGA_IE)
-_GE = float(_geo.GAMMA_E)
-_GK = float(_geo.GAMMA_K)
-_MR = float(_geo.M_RATIO)
-_TWO_PI = 2.0 * math.pi
+from navcore.nbgeo import (dcm_nb, earth_rate_nb, euler_nb, normal_gravity_nb, quat_from_rotvec_nb, quat_mul_nb,
+                           radii_nb)
 
-__all__ = ["NavState", "mech_step", "integrate", "euler_from_quat", "normal_gravity_nb", "radii_nb", "state_at",
+__all__ = ["NavState", "mech_step", "integrate", "euler_from_quat", "state_at",
            "free_inertial_sigmas", "unaided_solution"]
 
 
@@ -79,8 +72,8 @@ class NavState:
             object.__setattr__(self, name, float(getattr(self, name)))
 
     @classmethod
-    def from_euler(cls, time_s, lat_rad, lon_rad, height_m, vel_n, roll_rad, pitch_rad, heading_rad) -> "NavState":
-        q = _rot.quat_from_dcm(_rot.dcm_from_euler(roll_rad, pitch_rad, heading_rad))
+    def fromeuler_nb(cls, time_s, lat_rad, lon_rad, height_m, vel_n, roll_rad, pitch_rad, heading_rad) -> "NavState":
+        q = _rot.quat_fromdcm_nb(_rot.dcm_fromeuler_nb(roll_rad, pitch_rad, heading_rad))
         return cls(time_s, lat_rad, lon_rad, height_m, np.asarray(vel_n, float), q)
 
     @property
@@ -90,38 +83,18 @@ class NavState:
     @property
     def euler(self) -> tuple[float, float, float]:
         """(roll, pitch, heading) [rad], navigation convention."""
-        r, p, h = _rot.euler_from_dcm(_rot.dcm_from_quat(self.q_nb))
+        r, p, h = _rot.euler_fromdcm_nb(_rot.dcm_from_quat(self.q_nb))
         return float(r), float(p), float(h)
 
 
 # ----------------------------------------------------------------------------- numba helpers
 @numba.njit(cache=True, inline="always")
-def radii_nb(lat):
-    """Meridian (M) and prime-vertical (N) radii, same formula as navcore.geodesy.radii."""
-    s = math.sin(lat)
-    w2 = 1.0 - _E2 * s * s
-    w = math.sqrt(w2)
-    n = _A / w
-    m = _A * (1.0 - _E2) / (w2 * w)
-    return m, n
-
-
-@numba.njit(cache=True, inline="always")
-def normal_gravity_nb(lat, h):
-    """Same formula as navcore.geodesy.normal_gravity (Somigliana + second-order free air)."""
-    s2 = math.sin(lat) ** 2
-    g0 = _GE * (1.0 + _GK * s2) / math.sqrt(1.0 - _E2 * s2)
-    return g0 * (1.0 - 2.0 / _A * (1.0 + _F + _MR - 2.0 * _F * s2) * h + 3.0 * h * h / (_A * _A))
-
-
-@numba.njit(cache=True, inline="always")
 def _nav_rates(lat, h, ve, vn):
     """omega_ie_n, omega_en_n (ENU) and gravity magnitude at (lat, h) with velocity (ve, vn)."""
     m, n = radii_nb(lat)
-    cl = math.cos(lat)
     sl = math.sin(lat)
-    ie_y = _W * cl
-    ie_z = _W * sl
+    cl = math.cos(lat)
+    ie_y, ie_z = earth_rate_nb(lat)
     en_x = -vn / (m + h)
     en_y = ve / (n + h)
     en_z = ve * sl / cl / (n + h)
@@ -130,58 +103,13 @@ def _nav_rates(lat, h, ve, vn):
 
 
 @numba.njit(cache=True, inline="always")
-def _quat_from_rotvec(x, y, z):
-    th2 = x * x + y * y + z * z
-    if th2 < 1e-12:
-        # series: sin(t/2)/t = 1/2 - t^2/48 + t^4/3840 ; cos(t/2) = 1 - t^2/8 + t^4/384
-        k = 0.5 - th2 / 48.0 + th2 * th2 / 3840.0
-        w = 1.0 - th2 / 8.0 + th2 * th2 / 384.0
-    else:
-        th = math.sqrt(th2)
-        k = math.sin(0.5 * th) / th
-        w = math.cos(0.5 * th)
-    return x * k, y * k, z * k, w
-
-
-@numba.njit(cache=True, inline="always")
-def _qmul(px, py, pz, pw, qx, qy, qz, qw):
-    return (pw * qx + px * qw + py * qz - pz * qy,
-            pw * qy - px * qz + py * qw + pz * qx,
-            pw * qz + px * qy - py * qx + pz * qw,
-            pw * qw - px * qx - py * qy - pz * qz)
-
-
-@numba.njit(cache=True, inline="always")
-def _dcm(qx, qy, qz, qw):
-    c00 = 1.0 - 2.0 * (qy * qy + qz * qz)
-    c01 = 2.0 * (qx * qy - qz * qw)
-    c02 = 2.0 * (qx * qz + qy * qw)
-    c10 = 2.0 * (qx * qy + qz * qw)
-    c11 = 1.0 - 2.0 * (qx * qx + qz * qz)
-    c12 = 2.0 * (qy * qz - qx * qw)
-    c20 = 2.0 * (qx * qz - qy * qw)
-    c21 = 2.0 * (qy * qz + qx * qw)
-    c22 = 1.0 - 2.0 * (qx * qx + qy * qy)
-    return c00, c01, c02, c10, c11, c12, c20, c21, c22
-
-
-@numba.njit(cache=True, inline="always")
-def _euler(qx, qy, qz, qw):
-    c00, c01, c02, c10, c11, c12, c20, c21, c22 = _dcm(qx, qy, qz, qw)
-    roll = math.atan2(c21, c22)
-    pitch = math.atan2(c20, math.sqrt(c21 * c21 + c22 * c22))
-    heading = math.atan2(c00, c10)
-    if heading < 0.0:
-        heading += _TWO_PI
-    if heading >= _TWO_PI:
-        heading -= _TWO_PI
-    return roll, pitch, heading
-
-
-@numba.njit(cache=True, inline="always")
-def _vel_increment(c00, c01, c02, c10, c11, c12, c20, c21, c22, bx, by, bz,
-                   ie_y, ie_z, en_x, en_y, en_z, g, ve, vn, vu, dt):
-    """n-frame velocity change from the body specific-force integral b and gravity/Coriolis."""
+def _vel_increment(c, b, rates, vel, dt):
+    """n-frame velocity change from the body specific-force integral b and gravity/Coriolis
+    (c: C_nb as nine scalars, rates: (ie_y, ie_z, en_x, en_y, en_z, g), vel: (ve, vn, vu))."""
+    c00, c01, c02, c10, c11, c12, c20, c21, c22 = c
+    bx, by, bz = b
+    ie_y, ie_z, en_x, en_y, en_z, g = rates
+    ve, vn, vu = vel
     # C_nb(k-1) @ dv_b
     fx = c00 * bx + c01 * by + c02 * bz
     fy = c10 * bx + c11 * by + c12 * bz
@@ -204,9 +132,16 @@ def _vel_increment(c00, c01, c02, c10, c11, c12, c20, c21, c22, bx, by, bz,
 
 
 @numba.njit(cache=True, inline="always")
-def _mech_core(qx, qy, qz, qw, ve, vn, vu, lat, lon, h,
-               tx, ty, tz, ax, ay, az, tpx, tpy, tpz, apx, apy, apz, dt):
-    """One strapdown step on scalars; returns (qx, qy, qz, qw, ve, vn, vu, lat, lon, h)."""
+def _mech_core(q, vel, pos, th, dv, th_prev, dv_prev, dt):
+    """One strapdown step on scalar tuples (q_nb, v_n, llh, dtheta, dvel and the previous
+    increments); returns (qx, qy, qz, qw, ve, vn, vu, lat, lon, h)."""
+    qx, qy, qz, qw = q
+    ve, vn, vu = vel
+    lat, lon, h = pos
+    tx, ty, tz = th
+    ax, ay, az = dv
+    tpx, tpy, tpz = th_prev
+    apx, apy, apz = dv_prev
     # ---- body-frame specific force integral with rotation + sculling
     bx = ax + 0.5 * (ty * az - tz * ay) + (tpy * az - tpz * ay + apy * tz - apz * ty) / 12.0
     by = ay + 0.5 * (tz * ax - tx * az) + (tpz * ax - tpx * az + apz * tx - apx * tz) / 12.0
@@ -218,20 +153,18 @@ def _mech_core(qx, qy, qz, qw, ve, vn, vu, lat, lon, h,
     bx += (ty * cz - tz * cy) / 6.0
     by += (tz * cx - tx * cz) / 6.0
     bz += (tx * cy - ty * cx) / 6.0
-    c00, c01, c02, c10, c11, c12, c20, c21, c22 = _dcm(qx, qy, qz, qw)
+    c = dcm_nb(qx, qy, qz, qw)
 
     # ---- predictor at t_{k-1}, then nav quantities at the extrapolated midpoint
     ie_y, ie_z, en_x, en_y, en_z, g, m, n = _nav_rates(lat, h, ve, vn)
-    dve, dvn, dvu = _vel_increment(c00, c01, c02, c10, c11, c12, c20, c21, c22, bx, by, bz,
-                                   ie_y, ie_z, en_x, en_y, en_z, g, ve, vn, vu, dt)
+    dve, dvn, dvu = _vel_increment(c, (bx, by, bz), (ie_y, ie_z, en_x, en_y, en_z, g), (ve, vn, vu), dt)
     vme = ve + 0.5 * dve
     vmn = vn + 0.5 * dvn
     vmu = vu + 0.5 * dvu
     latm = lat + 0.5 * dt * vmn / (m + h)
     hm = h + 0.5 * dt * vmu
     ie_y, ie_z, en_x, en_y, en_z, g, m, n = _nav_rates(latm, hm, vme, vmn)
-    dve, dvn, dvu = _vel_increment(c00, c01, c02, c10, c11, c12, c20, c21, c22, bx, by, bz,
-                                   ie_y, ie_z, en_x, en_y, en_z, g, vme, vmn, vmu, dt)
+    dve, dvn, dvu = _vel_increment(c, (bx, by, bz), (ie_y, ie_z, en_x, en_y, en_z, g), (vme, vmn, vmu), dt)
     ve1 = ve + dve
     vn1 = vn + dvn
     vu1 = vu + dvu
@@ -252,10 +185,10 @@ def _mech_core(qx, qy, qz, qw, ve, vn, vu, lat, lon, h,
     px = tx + (tpy * tz - tpz * ty) / 12.0
     py = ty + (tpz * tx - tpx * tz) / 12.0
     pz = tz + (tpx * ty - tpy * tx) / 12.0
-    bqx, bqy, bqz, bqw = _quat_from_rotvec(px, py, pz)
-    nqx, nqy, nqz, nqw = _quat_from_rotvec(-en_x * dt, -(ie_y + en_y) * dt, -(ie_z + en_z) * dt)
-    rx, ry, rz, rw = _qmul(qx, qy, qz, qw, bqx, bqy, bqz, bqw)
-    rx, ry, rz, rw = _qmul(nqx, nqy, nqz, nqw, rx, ry, rz, rw)
+    bqx, bqy, bqz, bqw = quat_from_rotvec_nb(px, py, pz)
+    nqx, nqy, nqz, nqw = quat_from_rotvec_nb(-en_x * dt, -(ie_y + en_y) * dt, -(ie_z + en_z) * dt)
+    rx, ry, rz, rw = quat_mul_nb(qx, qy, qz, qw, bqx, bqy, bqz, bqw)
+    rx, ry, rz, rw = quat_mul_nb(nqx, nqy, nqz, nqw, rx, ry, rz, rw)
     s = 1.0 / math.sqrt(rx * rx + ry * ry + rz * rz + rw * rw)
     if rw < 0.0:
         s = -s
@@ -271,10 +204,9 @@ def mech_step(q, v, llh, dtheta, dvel, dtheta_prev, dvel_prev, dt, out_q, out_v,
     dtheta, dvel: body increments over (t_{k-1}, t_k]; dtheta_prev, dvel_prev: the previous
     interval's increments (two-sample coning/sculling); dt = t_k - t_{k-1}.
     """
-    r = _mech_core(q[0], q[1], q[2], q[3], v[0], v[1], v[2], llh[0], llh[1], llh[2],
-                   dtheta[0], dtheta[1], dtheta[2], dvel[0], dvel[1], dvel[2],
-                   dtheta_prev[0], dtheta_prev[1], dtheta_prev[2],
-                   dvel_prev[0], dvel_prev[1], dvel_prev[2], dt)
+    r = _mech_core((q[0], q[1], q[2], q[3]), (v[0], v[1], v[2]), (llh[0], llh[1], llh[2]),
+                   (dtheta[0], dtheta[1], dtheta[2]), (dvel[0], dvel[1], dvel[2]),
+                   (dtheta_prev[0], dtheta_prev[1], dtheta_prev[2]), (dvel_prev[0], dvel_prev[1], dvel_prev[2]), dt)
     out_q[0] = r[0]
     out_q[1] = r[1]
     out_q[2] = r[2]
@@ -290,7 +222,7 @@ def mech_step(q, v, llh, dtheta, dvel, dtheta_prev, dvel_prev, dt, out_q, out_v,
 @numba.njit(cache=True)
 def euler_from_quat(q):
     """(roll, pitch, heading) of q_nb (x, y, z, w), heading in [0, 2 pi)."""
-    return _euler(q[0], q[1], q[2], q[3])
+    return euler_nb(q[0], q[1], q[2], q[3])
 
 
 @numba.njit(cache=True)
@@ -311,7 +243,7 @@ def _integrate_loop(time_s, dtheta, dvel, gb, ab, q0, v0, llh0, out_llh, out_v, 
     out_q[0, 1] = qy
     out_q[0, 2] = qz
     out_q[0, 3] = qw
-    r, p, y = _euler(qx, qy, qz, qw)
+    r, p, y = euler_nb(qx, qy, qz, qw)
     out_e[0, 0] = r
     out_e[0, 1] = p
     out_e[0, 2] = y
@@ -338,8 +270,8 @@ def _integrate_loop(time_s, dtheta, dvel, gb, ab, q0, v0, llh0, out_llh, out_v, 
         ay = dvel[k, 1] - ab[ia, 1] * dt
         az = dvel[k, 2] - ab[ia, 2] * dt
         qx, qy, qz, qw, ve, vn, vu, lat, lon, h = _mech_core(
-            qx, qy, qz, qw, ve, vn, vu, lat, lon, h, tx, ty, tz, ax, ay, az,
-            tpx, tpy, tpz, apx, apy, apz, dt)
+            (qx, qy, qz, qw), (ve, vn, vu), (lat, lon, h), (tx, ty, tz), (ax, ay, az),
+            (tpx, tpy, tpz), (apx, apy, apz), dt)
         tpx, tpy, tpz, apx, apy, apz = tx, ty, tz, ax, ay, az
         out_llh[k, 0] = lat
         out_llh[k, 1] = lon
@@ -351,7 +283,7 @@ def _integrate_loop(time_s, dtheta, dvel, gb, ab, q0, v0, llh0, out_llh, out_v, 
         out_q[k, 1] = qy
         out_q[k, 2] = qz
         out_q[k, 3] = qw
-        r, p, y = _euler(qx, qy, qz, qw)
+        r, p, y = euler_nb(qx, qy, qz, qw)
         out_e[k, 0] = r
         out_e[k, 1] = p
         out_e[k, 2] = y

@@ -4,11 +4,12 @@ combination.
 Time reversal of the strapdown equations: with tau = T - t the pig runs the same path backwards,
 so the reversed navigator sees v' = -v, dtheta' = -dtheta, dvel' = +dvel (the increments of the
 reversed intervals), the same attitude and position, and an Earth that turns the other way
-(omega_ie' = -omega_ie). ``filter_core.run_closed_loop`` with ``w_sign = -1`` moves that Earth-rate
-difference onto the body increments, and the error model uses the reversed Earth rate; the gyro
-bias changes sign (eps' = -eps), the accelerometer bias does not. The odometer speed is negated
-(the body moves backwards), pendulums, ZUPT flags and markers are instantaneous and keep their
-values.
+(omega_ie' = -omega_ie). The closed loop with ``w_sign = -1`` (``stages.reverse_earth_rate``) moves
+that Earth-rate difference onto the body increments, and the error model uses the reversed Earth
+rate; the gyro bias changes sign (eps' = -eps), the accelerometer bias does not. Each observation
+declares how its data reverse (``Observation.reverse`` / ``reverse_sign``: the odometer speed is an
+interval quantity and is negated, the body moving backwards; pendulums, ZUPT flags and markers
+are instantaneous; the pendulums' gyro rates are odd).
 
 The reverse filter starts from the forward filter's final state and covariance (the end of the
 pipe is only known from the forward pass, or from a marker), so the two are not independent;
@@ -22,13 +23,18 @@ import numpy as np
 
 from navcore import rotations as rot
 
+from .observations import reverse_data
 from .smoother import combine
 
 _FLIP = np.r_[np.ones(3), -np.ones(3), np.ones(3), -np.ones(3), np.ones(3)]
 
 
-def reverse_inputs(t, dth, dvl, k0, dec, obs, n_ep):
-    """Reversed IMU (samples k0 .. k0 + (n_ep-1) dec) and per-epoch observations."""
+def reverse_inputs(imu, k0, dec, obs):
+    """Reversed IMU (samples k0 .. k0 + (n_ep-1) dec, as a stages.ImuInput) and per-epoch
+    observations (each observation's declared parity, ``observations.reverse_data``)."""
+    from .stages import ImuInput
+    t, dth, dvl = imu
+    n_ep = len(obs["t_ep"])
     k1 = k0 + (n_ep - 1) * dec
     idx = np.arange(k1, k0 - 1, -1)               # original sample of reversed sample i
     tr = np.ascontiguousarray(t[k1] - t[idx])
@@ -38,30 +44,19 @@ def reverse_inputs(t, dth, dvl, k0, dec, obs, n_ep):
     dv[1:] = dvl[idx[:-1]]
     th[0] = -dth[k1]
     dv[0] = dvl[k1]
-    r = {"t_ep": tr[::dec].copy()}
-    ov = np.zeros(n_ep)
-    ok = np.zeros(n_ep, bool)
-    # reversed epoch j covers forward epoch interval n_ep - j
-    ov[1:] = -obs["odo_v"][::-1][:-1]
-    ok[1:] = obs["odo_ok"][::-1][:-1]
-    r["odo_v"], r["odo_ok"] = ov, ok
-    for k in ("pend", "pend_ok", "zupt", "mark", "mark_sig", "mark_ok"):
-        r[k] = np.ascontiguousarray(obs[k][::-1])
-    if r["pend"].shape[1] >= 5:
-        # pendulum kinematics: a_x is even under time reversal; omega is odd (the reverse filter
-        # multiplies it by its own, also reversed, forward speed)
-        r["pend"][:, 3:5] *= -1.0
-    return tr, np.ascontiguousarray(th), np.ascontiguousarray(dv), r
+    data = tuple(reverse_data(o, d) for o, d in zip(obs["layout"].observations, obs["data"]))
+    robs = dict(obs, t_ep=tr[::dec].copy(), data=data)
+    return ImuInput(tr, np.ascontiguousarray(th), np.ascontiguousarray(dv)), robs
 
 
-def run_reverse(t, dth, dvl, k0, dec, obs, fw, cfg, P_end):
+def run_reverse(imu, k0, dec, obs, fw, cfg, P_end):
     """Run the closed-loop filter backwards from the forward filter's final epoch.
 
     Returns the reverse filter's per-epoch arrays mapped to FORWARD epoch order and sign
     conventions (velocity and gyro bias flipped back)."""
     from .runner import run_filter
-    n_ep = len(obs["t_ep"])
-    tr, th, dv, robs = reverse_inputs(t, dth, dvl, k0, dec, obs, n_ep)
+    from .stages import InitState
+    rimu, robs = reverse_inputs(imu, k0, dec, obs)
     nav_end = fw["nav"][-1]
     b_end = fw["bias"][-1]
     nx = P_end.shape[0]
@@ -69,8 +64,8 @@ def run_reverse(t, dth, dvl, k0, dec, obs, fw, cfg, P_end):
     flip[:15] = _FLIP
     P0 = P_end * np.outer(flip, flip)
     bias0 = np.concatenate([-b_end[0:3], b_end[3:6], b_end[6:7]])
-    rv = run_filter(tr, th, dv, 0, dec, nav_end[0:4], -nav_end[4:7], nav_end[7:10], bias0, P0, robs, cfg,
-                    w_sign=-1.0, smooth=False, lever_arm=fw.get("lever_arm"))
+    init = InitState(nav_end[0:4].copy(), -nav_end[4:7], nav_end[7:10].copy(), bias0, np.ascontiguousarray(P0))
+    rv = run_filter(rimu, init, robs, cfg, 0, dec, w_sign=-1.0, smooth=False)
     nav = rv["nav"][::-1].copy()
     nav[:, 4:7] *= -1
     bias = rv["bias"][::-1].copy()
@@ -97,13 +92,13 @@ def combine_solutions(nav_f, bias_f, var_f, nav_r, bias_r, var_r):
     return nav, bias, var
 
 
-def run_reverse_and_combine(logs, t, dth, dvl, k0, dec, obs, fw, cfg, table, sm_nav, sm_var, sm_bias):
+def run_reverse_and_combine(imu, k0, dec, obs, fw, cfg):
     """(combined table, reverse table, note) for ``runner.estimate``."""
     from .runner import solution_table
     P_end = fw.get("P_end")
     if P_end is None:
         P_end = np.diag(fw["dP"][-1])
-    rv = run_reverse(t, dth, dvl, k0, dec, obs, fw, cfg, P_end)
+    rv = run_reverse(imu, k0, dec, obs, fw, cfg, P_end)
     rtab = solution_table(fw["t_ep"], rv["nav"], rv["bias"], rv["dP"])
     nav, bias, var = combine_solutions(fw["nav"], fw["bias"], fw["dP"], rv["nav"], rv["bias"], rv["dP"])
     ctab = solution_table(fw["t_ep"], nav, bias, var)

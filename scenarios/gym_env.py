@@ -97,10 +97,22 @@ from gymnasium import spaces
 
 __all__ = ["NoiseTuningEnv", "DEFAULT_PARAMS", "GROUPS", "OBS_NAMES", "noise_from_action", "action_from_noise"]
 
-DEFAULT_PARAMS = ("gyro_arw_radps_rthz", "accel_vrw_mps2_rthz", "gyro_bias_sigma_radps", "gyro_bias_rw_radps_rts",
-                  "accel_bias_sigma_mps2", "odometer_mps", "nhc_mps", "pendulum_rad")
-GROUPS = ("odometer", "nhc", "pendulum")
-_GROUP_COLS = {"odometer": [0], "nhc": [1, 2], "pendulum": [3, 4]}
+def _tunable():
+    """(observation groups with tunable noise, their NoiseModel fields), from the registry."""
+    from estimator.observations import registry
+    obs = [o for o in registry() if o.tunable]
+    return tuple(o.name for o in obs), tuple(f for o in obs for f in o.tunable)
+
+
+_IMU_PARAMS = ("gyro_arw_radps_rthz", "accel_vrw_mps2_rthz", "gyro_bias_sigma_radps", "gyro_bias_rw_radps_rts",
+               "accel_bias_sigma_mps2")
+GROUPS, _OBS_PARAMS = _tunable()          # today: odometer, nhc, pendulum
+DEFAULT_PARAMS = _IMU_PARAMS + _OBS_PARAMS
+
+
+def _group_cols():
+    from estimator.observations import layout
+    return layout().groups()
 DIVERGED_RMS_M = 1e4
 
 
@@ -172,7 +184,8 @@ class _Run:
         # what the logs show about the path (real-system observable): speed and curvature per epoch
         k = self.k0 + self.dec * np.arange(self.n_ep)
         w = np.hypot(np.asarray(imu["gyro_y_radps"])[k], np.asarray(imu["gyro_z_radps"])[k])
-        sp = np.where(self.obs["odo_ok"], np.abs(self.obs["odo_v"]), 0.0)
+        odo_v, odo_ok = self.obs["data"][self.obs["layout"].index("odometer")]
+        sp = np.where(odo_ok, np.abs(odo_v), 0.0)
         self.speed = sp
         self.curv = np.where(sp > 0.05, w / np.maximum(sp, 0.05), 0.0)
 
@@ -335,14 +348,16 @@ class NoiseTuningEnv(gym.Env):
 
     # ------------------------------------------------------------------ estimator calls
     def _whole_run(self, r, cfg):
-        from estimator.runner import OBS_GROUPS, estimate
+        from estimator.runner import estimate, observation_groups
         sol = estimate(r.logs, r.init, cfg, unaided=False)
         tab = sol.table
         n = len(tab["time_s"])
-        nrm = np.zeros((n, 11))
-        flag = np.zeros((n, 11), np.int8)
+        groups = observation_groups()
+        n_slots = max(c for cols in groups.values() for c in cols) + 1
+        nrm = np.zeros((n, n_slots))
+        flag = np.zeros((n, n_slots), np.int8)
         idx = {float(x): i for i, x in enumerate(tab["time_s"])}
-        for g, cols in OBS_GROUPS.items():
+        for g, cols in groups.items():
             inn = sol.innovations.get(g)
             if inn is None or not len(inn["time_s"]):
                 continue
@@ -372,19 +387,23 @@ class NoiseTuningEnv(gym.Env):
             P = initial_covariance(cfg, st.lat_rad, st.height_m)
         else:
             q, v, llh, bias, P = self._state
-        obs = {k: val[j0:j1 + 1] for k, val in r.obs.items()}
+        from estimator.runner import run_filter, slice_observations
+        from estimator.stages import ImuInput, InitState
+        obs = slice_observations(r.obs, j0, j1)
         with np.errstate(all="ignore"):
-            out = _run_segment(r.t, r.dth, r.dvl, r.k0 + r.dec * j0, r.dec, q, v, llh, bias, P, obs, cfg)
+            out = run_filter(ImuInput(r.t, r.dth, r.dvl), InitState(q, v, llh, bias, P), obs, cfg,
+                             r.k0 + r.dec * j0, r.dec, 1.0, False)
         nav, b = out["nav"], out["bias"]
-        P_last = out["P_last"]
+        P_last = out["P_end"]
         finite = bool(np.all(np.isfinite(nav)) and np.all(np.isfinite(P_last)))
         self._state = (nav[-1, 0:4].copy(), nav[-1, 4:7].copy(), nav[-1, 7:10].copy(), b[-1].copy(), P_last)
         return nav[:, 7], nav[:, 8], out["nrm"], out["flag"], finite
 
     def _innovation_stats(self, nrm, flag):
         stats, num, den, per = [], 0.0, 0, {}
+        group_cols = _group_cols()
         for g in GROUPS:
-            cols = _GROUP_COLS[g]
+            cols = group_cols[g]
             f = flag[:, cols]
             used = f == 1
             cand = f > 0
@@ -403,45 +422,3 @@ class NoiseTuningEnv(gym.Env):
                 stats += [0.0, 0.0, float((f == 2).sum()) / max(int(cand.sum()), 1)]
         nis = num / den if den else 0.0
         return np.nan_to_num(np.array(stats)), nis, per
-
-
-_P_LAST_WITHOUT_SMOOTHER = None   # does the kernel write P_last in plain filter mode? (probed once)
-
-
-def _run_segment(t, dth, dvl, k0, dec, q0, v0, llh0, bias0, P0, obs, cfg):
-    """The forward filter over epochs k0, k0+dec, ... (len(obs['t_ep'])) from a given state and covariance.
-
-    Calls ``estimator.runner.run_filter`` (so the kernel arguments always match the estimator). That
-    function does not return the final covariance; the kernel writes it into its ``P_last`` argument,
-    which is captured from the kernel call. The kernel currently writes P_last only in smoother mode
-    (about 1.6x the plain filter's cost), so a first plain call probes whether P_last was written and,
-    if not, this uses smoother mode with a single node (node interval longer than any run) from then on.
-    """
-    global _P_LAST_WITHOUT_SMOOTHER
-    import estimator.filter_core as fc
-    from estimator.runner import run_filter
-
-    real = fc.run_closed_loop
-    captured = {}
-
-    def spy(*args):
-        captured["P_last"] = args[-1]
-        return real(*args)
-
-    def call(smooth):
-        c = cfg.replace(smoother_node_interval_s=1e9) if smooth else cfg
-        fc.run_closed_loop = spy
-        try:
-            out = run_filter(t, dth, dvl, k0, dec, q0, v0, llh0, bias0, P0, obs, c, 1.0, smooth)
-        finally:
-            fc.run_closed_loop = real
-        out.setdefault("P_last", captured["P_last"])
-        return out
-
-    if _P_LAST_WITHOUT_SMOOTHER is not False:
-        out = call(False)
-        if _P_LAST_WITHOUT_SMOOTHER is None:
-            _P_LAST_WITHOUT_SMOOTHER = bool(np.any(out["P_last"] != 0.0))
-        if _P_LAST_WITHOUT_SMOOTHER:
-            return out
-    return call(True)

@@ -11,6 +11,7 @@ import numba as nb
 import numpy as np
 
 from navcore import geodesy as _geo
+from navcore.nbgeo import quat_mul_nb
 
 _A = _geo.A
 _E2 = _geo.E2
@@ -23,14 +24,6 @@ _MR = _geo.M_RATIO
 _X, _WT = np.polynomial.legendre.leggauss(3)
 TAU = 0.5 * (_X + 1.0)
 WGT = 0.5 * _WT
-
-
-@nb.njit(cache=True, fastmath=False)
-def _qmul(ax, ay, az, aw, bx, by, bz, bw):
-    return (aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-            aw * bw - ax * bx - ay * by - az * bz)
 
 
 @nb.njit(cache=True, fastmath=False)
@@ -47,8 +40,8 @@ def ideal_increments(t, lat, h, ve, vn, vu, ae, an, au, qx, qy, qz, qw, wx, wy, 
         bx_, by_, bz_, bw_ = qx[k], qy[k], qz[k], qw[k]
         if ax_ * bx_ + ay_ * by_ + az_ * bz_ + aw_ * bw_ < 0.0:
             bx_, by_, bz_, bw_ = -bx_, -by_, -bz_, -bw_
-        d0 = _qmul(ax_, ay_, az_, aw_, 0.5 * wx[j], 0.5 * wy[j], 0.5 * wz[j], 0.0)
-        d1 = _qmul(bx_, by_, bz_, bw_, 0.5 * wx[k], 0.5 * wy[k], 0.5 * wz[k], 0.0)
+        d0 = quat_mul_nb(ax_, ay_, az_, aw_, 0.5 * wx[j], 0.5 * wy[j], 0.5 * wz[j], 0.0)
+        d1 = quat_mul_nb(bx_, by_, bz_, bw_, 0.5 * wx[k], 0.5 * wy[k], 0.5 * wz[k], 0.0)
         # latitude / height rates; sin/cos of the end-point latitudes (nodes use a Taylor step from
         # the nearer end point: |dlat| < 1e-6 rad over a sample, error < 1e-18)
         if k == i0:
@@ -102,7 +95,7 @@ def ideal_increments(t, lat, h, ve, vn, vu, ae, an, au, qx, qy, qz, qw, wx, wy, 
             qdz = g00 * az_ + g10 * d0[2] + g01 * bz_ + g11 * d1[2]
             qdw = g00 * aw_ + g10 * d0[3] + g01 * bw_ + g11 * d1[3]
             n2 = px * px + py * py + pz * pz + pw * pw
-            o = _qmul(-px, -py, -pz, pw, qdx, qdy, qdz, qdw)
+            o = quat_mul_nb(-px, -py, -pz, pw, qdx, qdy, qdz, qdw)
             onx = 2.0 * o[0] / n2
             ony = 2.0 * o[1] / n2
             onz = 2.0 * o[2] / n2

@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from navcore import geodesy as geo
+from navcore.rotations import quat_multiply
 
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(3)
 GL_TAU = 0.5 * (_GL_X + 1.0)        # nodes on (0, 1)
@@ -28,15 +29,6 @@ GL_W = 0.5 * _GL_W                  # weights summing to 1
 
 IMU_COLUMNS = tuple(f"{p}_{a}_{u}" for p, u in (("gyro", "radps"), ("accel", "mps2"), ("dtheta", "rad"),
                                                 ("dvel", "mps")) for a in "xyz")
-
-
-def _qmul(p, q):
-    px, py, pz, pw = p[..., 0], p[..., 1], p[..., 2], p[..., 3]
-    qx, qy, qz, qw = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    return np.stack([pw * qx + px * qw + py * qz - pz * qy,
-                     pw * qy - px * qz + py * qw + pz * qx,
-                     pw * qz + px * qy - py * qx + pz * qw,
-                     pw * qw - px * qx - py * qy - pz * qz], axis=-1)
 
 
 def _rot_t_exact(q, v):
@@ -78,8 +70,8 @@ def _chunk(truth, i0, i1):
     neg = np.sum(q0 * q1, axis=-1) < 0
     q1[neg] *= -1.0
     wq = np.concatenate([w, np.zeros(w.shape[:-1] + (1,))], axis=-1)
-    qd0 = 0.5 * _qmul(q0, wq[:-1])
-    qd1 = 0.5 * _qmul(q1, wq[1:])
+    qd0 = 0.5 * quat_multiply(q0, wq[:-1])
+    qd1 = 0.5 * quat_multiply(q1, wq[1:])
     llr = geo.llh_rates(lat, h, vel)
     lat0, lat1, h0, h1 = lat[:-1], lat[1:], h[:-1], h[1:]
     dlat0, dlat1, dh0, dh1 = llr[:-1, 0], llr[1:, 0], llr[:-1, 2], llr[1:, 2]
@@ -98,7 +90,7 @@ def _chunk(truth, i0, i1):
         qq = h00 * q0 + h10 * dt * qd0 + h01 * q1 + h11 * dt * qd1
         qdot = (g00 * q0 + g01 * q1) / dt + g10 * qd0 + g11 * qd1
         conj = qq * np.array([-1.0, -1.0, -1.0, 1.0])
-        om = 2.0 * _qmul(conj, qdot)[:, :3] / np.sum(qq * qq, axis=-1, keepdims=True)
+        om = 2.0 * quat_multiply(conj, qdot)[:, :3] / np.sum(qq * qq, axis=-1, keepdims=True)
         w_ib, f_b = _rates(la, hh, vv, aa, qq, om)
         dth += wgt * w_ib
         dv += wgt * f_b

@@ -14,7 +14,9 @@ from navcore import rotations as rot
 from navcore.errors import InputError
 from estimator import errormodel as em
 from estimator.config import NoiseModel, EstimatorConfig
+from estimator.kernels import jacobian_np, observe_np
 from estimator.mechanization import NavState, integrate
+from estimator.observations import layout
 
 from test_filters_common import truth_and_ideal
 
@@ -125,30 +127,47 @@ def test_discretisation_matches_matrix_exponential():
     assert np.abs(Gam - integ).max() < 1e-4 * np.abs(integ).max()
 
 
+LAY = layout()
+SLOT = {name: i for i, name in enumerate(LAY.slot_names)}
+SEED = [SLOT[n] for n in ("odometer", "nhc_y", "nhc_z", "pendulum_b1", "pendulum_b2")]   # the seed's five
+PEND = [SLOT["pendulum_b1"], SLOT["pendulum_b2"]]
+
+
 def _observe_independent(x, C, v):
-    """Independent numpy/scipy implementation of the seed's observations."""
+    """Independent numpy/scipy implementation of the observations (registry slot order), with the
+    pendulums hanging along f_b / g = C[2, :] + u, u = v[3:6] (the default, acceleration-compensated
+    model; u = 0 when v has only the velocity)."""
+    v = np.asarray(v, float)
+    u = v[3:6] if len(v) >= 6 else np.zeros(3)
+    v = v[:3]
     Ct = Rotation.from_rotvec(x[:3]).as_matrix() @ C
     vt = v - x[3:6]
     vbc = C.T @ v
     vbt = Ct.T @ vt
     dk = x[15] if len(x) > 15 else 0.0
-    b1 = lambda M: math.atan2(M[2, 0], M[2, 2])
-    b2 = lambda M: math.atan2(M[2, 1], M[2, 2])
-    return np.array([vbc[0] - (1 + dk) * vbt[0], vbc[1] - vbt[1], vbc[2] - vbt[2], b1(Ct) - b1(C), b2(Ct) - b2(C),
-                     *x[3:6], *x[6:9]])
+    b1 = lambda M: math.atan2(M[2, 0] + u[0], M[2, 2] + u[2])
+    b2 = lambda M: math.atan2(M[2, 1] + u[1], M[2, 2] + u[2])
+    val = {"odometer": vbc[0] - (1 + dk) * vbt[0], "nhc_y": vbc[1] - vbt[1], "nhc_z": vbc[2] - vbt[2],
+           "pendulum_b1": b1(Ct) - b1(C), "pendulum_b2": b2(Ct) - b2(C),
+           "zupt_e": x[3], "zupt_n": x[4], "zupt_u": x[5], "marker_lat": x[6], "marker_lon": x[7], "marker_h": x[8]}
+    return np.array([val[n] for n in LAY.slot_names])
 
 
 def test_observation_function_and_jacobian():
+    """Every observation's h and H against the independent implementation, with and without the
+    pendulums' kinematic acceleration (the default model compensates it)."""
     rng = np.random.default_rng(5)
     for trial in range(20):
         C = rot.dcm_from_euler(rng.uniform(-0.5, 0.5), rng.uniform(-0.4, 0.4), rng.uniform(0, 2 * np.pi))
         v = C @ np.array([rng.uniform(0.5, 3), 0, 0]) + rng.normal(0, 0.05, 3)
+        if trial % 4 >= 2:
+            v = np.concatenate([v, rng.normal(0, 0.05, 3)])        # u = a_b / g of a bend / surge
         nx = 16 if trial % 2 else 15
         x = rng.normal(0, 1, nx) * np.array([3e-3] * 3 + [0.05] * 3 + [1e-7, 1e-7, 0.5] + [1e-4] * 3 + [1e-2] * 3
                                             + [1e-2] * (nx - 15))
-        assert np.allclose(em.observe_np(x, C, v), _observe_independent(x, C, v), rtol=1e-12, atol=1e-14)
-        assert np.all(em.observe_np(np.zeros(nx), C, v) == 0)
-        H = em.jacobian_np(C, v, nx)
+        assert np.allclose(observe_np(x, C, v), _observe_independent(x, C, v), rtol=1e-12, atol=1e-14)
+        assert np.all(observe_np(np.zeros(nx), C, v) == 0)
+        H = jacobian_np(C, v, nx)
         eps = 1e-7
         Hn = np.zeros_like(H)
         for i in range(nx):
@@ -167,9 +186,9 @@ def test_pendulum_functions_are_the_static_limit_angles():
         x[:3] = [0.01, -0.02, 0.005]
         Ct = Rotation.from_rotvec(x[:3]).as_matrix() @ C
         ft = Ct.T @ np.array([0, 0, 9.8])
-        h = em.observe_np(x, C, np.zeros(3))
-        assert h[3] == pytest.approx(math.atan2(ft[0], ft[2]) - math.atan2(f[0], f[2]), abs=1e-13)
-        assert h[4] == pytest.approx(math.atan2(ft[1], ft[2]) - math.atan2(f[1], f[2]), abs=1e-13)
+        h = observe_np(x, C, np.zeros(3))
+        assert h[PEND[0]] == pytest.approx(math.atan2(ft[0], ft[2]) - math.atan2(f[0], f[2]), abs=1e-13)
+        assert h[PEND[1]] == pytest.approx(math.atan2(ft[1], ft[2]) - math.atan2(f[1], f[2]), abs=1e-13)
         assert math.atan2(f[1], f[2]) == pytest.approx(roll, abs=1e-12)
 
 
@@ -184,18 +203,19 @@ def test_pendulums_under_acceleration_hang_along_the_specific_force():
         x[:3] = rng.normal(0, 0.01, 3)
         Ct = Rotation.from_rotvec(x[:3]).as_matrix() @ C
         f, ft = C[2, :] + u, Ct[2, :] + u
-        h = em.observe_np(x, C, v)
-        assert h[3] == pytest.approx(math.atan2(ft[0], ft[2]) - math.atan2(f[0], f[2]), abs=1e-13)
-        assert h[4] == pytest.approx(math.atan2(ft[1], ft[2]) - math.atan2(f[1], f[2]), abs=1e-13)
+        h = observe_np(x, C, v)
+        assert h[PEND[0]] == pytest.approx(math.atan2(ft[0], ft[2]) - math.atan2(f[0], f[2]), abs=1e-13)
+        assert h[PEND[1]] == pytest.approx(math.atan2(ft[1], ft[2]) - math.atan2(f[1], f[2]), abs=1e-13)
         # the velocity observations do not see u; the analytic Jacobian matches central differences
-        assert np.allclose(h[:3], em.observe_np(x, C, v[:3])[:3], rtol=0, atol=1e-15)
-        H = em.jacobian_np(C, v, 15)
+        vel = [SLOT[n] for n in ("odometer", "nhc_y", "nhc_z")]
+        assert np.allclose(h[vel], observe_np(x, C, v[:3])[vel], rtol=0, atol=1e-15)
+        H = jacobian_np(C, v, 15)
         eps = 1e-7
         for i in range(3):
             d = np.zeros(15)
             d[i] = eps
-            num = (em.observe_np(d, C, v) - em.observe_np(-d, C, v)) / (2 * eps)
-            assert np.allclose(H[3:5, i], num[3:5], atol=1e-7)
+            num = (observe_np(d, C, v) - observe_np(-d, C, v)) / (2 * eps)
+            assert np.allclose(H[PEND, i], num[PEND], atol=1e-7)
     # a pig in a steady left bend (omega_z v = centripetal, +y) with zero roll: the B2 pendulum reads
     # +a_c / g, which the compensated model predicts and the static one would take for roll
     C = rot.dcm_from_euler(0.0, 0.0, 0.3)

@@ -9,7 +9,8 @@ from navcore import rotations as rot
 from estimator.config import EstimatorConfig
 from estimator.mechanization import NavState, integrate
 from estimator.reverse import reverse_inputs
-from estimator.runner import estimate, run_filter, initial_covariance
+from estimator.runner import estimate, initial_covariance, prepare_observations, run_filter
+from estimator.stages import ImuInput, InitState
 
 from test_filters_common import synth_logs, matched_config, nav_errors, truth_and_ideal
 
@@ -32,16 +33,15 @@ def test_reversed_navigator_retraces_the_truth():
     n_ep = (len(t) - 1 - k0) // dec + 1
     k1 = k0 + (n_ep - 1) * dec
     cfg = EstimatorConfig(use_odometer=False, use_nhc=False, use_pendulum=False, use_zupt=False, use_markers=False)
-    obs = {"t_ep": t[k0::dec][:n_ep], "odo_v": np.zeros(n_ep), "odo_ok": np.zeros(n_ep, bool),
-           "pend": np.zeros((n_ep, 2)), "pend_ok": np.zeros(n_ep, bool), "zupt": np.zeros(n_ep, bool),
-           "mark": np.zeros((n_ep, 3)), "mark_sig": np.ones((n_ep, 3)), "mark_ok": np.zeros(n_ep, bool)}
-    tr, thr, dvr, robs = reverse_inputs(t, th, dv, k0, dec, obs, n_ep)
+    logs = {"imu": imu}
+    obs = prepare_observations(logs, t, k0, dec, cfg, n_ep)
+    rimu, robs = reverse_inputs(ImuInput(t, th, dv), k0, dec, obs)
     q1, v1, llh1 = _truth_state(truth, k1)
     q0, v0, llh0 = _truth_state(truth, k0)
     P0 = initial_covariance(cfg, llh1[0], llh1[2])
 
     def reverse_end(w_sign):
-        out = run_filter(tr, thr, dvr, 0, dec, q1, -v1, llh1, np.zeros(7), P0, robs, cfg, w_sign=w_sign,
+        out = run_filter(rimu, InitState(q1, -v1, llh1, np.zeros(7), P0), robs, cfg, 0, dec, w_sign=w_sign,
                          smooth=False)
         return out["nav"][-1]
 

@@ -15,7 +15,8 @@ from scipy.integrate import solve_ivp
 
 from navcore import geodesy as geo
 from navcore import rotations as rot
-from estimator.mechanization import NavState, integrate, mech_step, normal_gravity_nb, radii_nb, state_at
+from estimator.mechanization import NavState, integrate, mech_step, state_at
+from navcore.nbgeo import normal_gravity_nb, radii_nb
 
 LAT0 = math.radians(41.736)
 LON0 = math.radians(123.244)

@@ -1,0 +1,92 @@
+"""The closed-loop filter's epoch loop (template).
+
+``estimator.kernels`` writes one module per observation set and filter: its generated dispatch
+section (``build_rows``, ``predict_points``, ``jacobian_rows``, ``after_update``: one call per
+registered observation, see ``estimator.observations``), then this file's text, then the line
+that picks ``_predict`` / ``_update`` (UKF or EKF), so only the filter a run uses is compiled.
+Everything numerical lives in ``estimator.stages`` and the observation modules; this file only
+says in which order the stages run.
+
+Per IMU sample k0+1 .. N-1: ``imu_sample`` (bias-compensated increments -> mechanization, 200 Hz).
+Every ``dec`` samples (an epoch, 100 Hz by default; epoch 0 = the initial state, no update):
+model (F, G, Phi, Gam) -> prediction -> smoother chunk bookkeeping -> the observations' candidate
+rows -> update (UKF: predictions at sigma points; EKF: Jacobian rows, sequential scalars) ->
+per-observation bookkeeping -> smoother node -> closed-loop feedback into the navigator and
+biases -> store -> reset of the error state.
+"""
+import numba
+
+from estimator.filter_linalg import chol_lower
+from estimator.stages import (clear_epoch_outputs, ekf_update, epoch_model, epoch_reset, feedback, imu_sample,
+                              loop_start, predict_ekf, predict_ukf, smoother_close_node, smoother_open_node,
+                              smoother_propagate, store, ukf_finish, ukf_update)
+
+# The generated dispatch section defines build_rows, predict_points, jacobian_rows, after_update;
+# the generated last line binds _predict, _update.
+
+
+@numba.njit(cache=True)
+def update_ukf(w, out, ep, m, lp, nc, sums):
+    """UKF measurement update of the epoch's m candidate rows (sigma points redrawn from the
+    prediction; observations evaluated at each point by the generated ``predict_points``)."""
+    ms = 0
+    if m > 0:
+        chol_lower(w.Pm, w.Lm, w.xm.shape[0])
+        predict_points(w, m, lp)  # noqa: F821 (generated)
+        ms = ukf_update(w, m, lp, nc)
+    else:
+        for i in range(w.xm.shape[0]):
+            w.x_out[i] = w.xm[i]
+    ukf_finish(w, out, ep, m, ms, sums)
+
+
+@numba.njit(cache=True)
+def update_ekf(w, out, ep, m, lp, nc, sums):
+    """EKF update: the active observations' Jacobian rows at x = 0, then sequential scalars."""
+    if m > 0:
+        jacobian_rows(w)  # noqa: F821 (generated)
+    ekf_update(w, out, ep, m, nc, sums)
+
+
+@numba.njit(cache=True)
+def run_loop(imu, init, lp, data, par, use, w, out):
+    """Run the closed-loop filter over IMU samples lp.k0 .. N-1; returns the number of smoother
+    nodes. imu: stages.ImuInput; init: stages.InitState; lp: stages.LoopPar; data / par: the
+    observations' per-epoch data and parameter records (registry order); use: int64 per
+    observation (1 = on); w: stages.Work; out: stages.LoopOut (filled)."""
+    n_ep = out.nav.shape[0]
+    nx = w.x.shape[0]
+    smooth = lp.node_every > 0
+    loop_start(w, init, out, lp, imu)
+    clear_epoch_outputs(out, 0)
+    ep = 0
+    n_nodes = 0
+    for kk in range(lp.k0 + 1, imu.time_s.shape[0]):
+        dt = imu_sample(w, imu, kk, lp.w_sign)
+        if (kk - lp.k0) % lp.dec != 0:
+            continue
+        ep += 1
+        if ep >= n_ep:
+            break
+        epoch_model(w, lp)
+        _predict(w, lp)  # noqa: F821 (generated)
+        is_node = False
+        if smooth:
+            smoother_propagate(w)
+            is_node = (ep % lp.node_every == 0) or (ep == n_ep - 1)
+            if is_node:
+                smoother_open_node(w, out, n_nodes)
+        m, release = build_rows(ep, w, data, par, use)  # noqa: F821 (generated)
+        clear_epoch_outputs(out, ep)
+        nc = 0 if release else lp.n_consider
+        _update(w, out, ep, m, lp, nc, smooth and not is_node)  # noqa: F821 (generated)
+        after_update(ep, w, out, par)  # noqa: F821 (generated)
+        if smooth and is_node:
+            n_nodes = smoother_close_node(w, out, n_nodes, ep)
+        feedback(w)
+        store(w, out, ep)
+        epoch_reset(w, dt)
+    for i in range(nx):
+        for k in range(nx):
+            out.P_last[i, k] = w.P[i, k]
+    return n_nodes

@@ -1,0 +1,65 @@
+"""Non-holonomic constraint: a pig in a pipe has no sideways or vertical body velocity
+(``v_y^b = 0``, ``v_z^b = 0``; the seed's second and third observations).
+
+No data of its own (it needs only the navigator); the ZUPT replaces it while standing still.
+"""
+from __future__ import annotations
+
+from collections import namedtuple
+
+import numba
+import numpy as np
+
+from .base import Observation
+from .odometer import body_velocity_rows
+
+NhcPar = namedtuple("NhcPar", "var gate")
+
+
+def prepare(logs, ctx):
+    return (np.zeros(0),)
+
+
+def params(cfg, ctx):
+    s = cfg.noise.nhc_mps
+    return NhcPar(s * s, cfg.gate_sigma)
+
+
+@numba.njit(cache=True)
+def candidates(ep, w, data, par, slot0, aux0, mem0, m):
+    C, v = w.C_nb, w.v_n
+    vby = C[0, 1] * v[0] + C[1, 1] * v[1] + C[2, 1] * v[2]
+    vbz = C[0, 2] * v[0] + C[1, 2] * v[1] + C[2, 2] * v[2]
+    for k in range(2):
+        w.row_slot[m + k] = slot0 + k
+        w.row_r[m + k] = par.var
+        w.row_lo[m + k] = -par.gate
+        w.row_hi[m + k] = par.gate
+    w.row_z[m] = vby
+    w.row_z[m + 1] = vbz
+    return m + 2
+
+
+@numba.njit(cache=True)
+def predict(w, slot0, aux0):
+    """v_{y,z}^b(C_nb, v_n) - v_{y,z}^b(C_true, v_true)."""
+    C, v, Ct, vt = w.C_nb, w.v_n, w.C_true, w.v_true
+    bc1 = C[0, 1] * v[0] + C[1, 1] * v[1] + C[2, 1] * v[2]
+    bc2 = C[0, 2] * v[0] + C[1, 2] * v[1] + C[2, 2] * v[2]
+    bt1 = Ct[0, 1] * vt[0] + Ct[1, 1] * vt[1] + Ct[2, 1] * vt[2]
+    bt2 = Ct[0, 2] * vt[0] + Ct[1, 2] * vt[1] + Ct[2, 2] * vt[2]
+    w.hv[slot0] = bc1 - bt1
+    w.hv[slot0 + 1] = bc2 - bt2
+
+
+@numba.njit(cache=True)
+def jacobian(w, slot0, aux0):
+    body_velocity_rows(w, slot0, 1, 2)
+
+
+OBSERVATION = Observation(
+    name="nhc", slots=("nhc_y", "nhc_z"), use_field="use_nhc",
+    prepare=prepare, params=params, candidates=candidates, predict=predict, jacobian=jacobian,
+    reverse=("instant",), reverse_sign=(1.0,),
+    noise_fields=("nhc_mps",), tunable=("nhc_mps",), config_fields=("gate_sigma",),
+    log_columns={}, doc=__doc__.splitlines()[0])

@@ -1,0 +1,669 @@
+"""The closed loop's compiled stages, shared by every observation set (numba, no allocation).
+
+The epoch loop itself is ``estimator/loop_template.py`` (one readable function, instantiated per
+observation set and filter by ``estimator.kernels``). Per IMU sample it calls ``imu_sample``
+(bias compensation, time reversal, mechanization, epoch sums); every ``dec`` samples (an *epoch*,
+100 Hz by default) it runs, in order:
+
+    epoch_model       F, G at the navigator's state, Phi, Gam, process noise
+    predict_ukf / predict_ekf
+    smoother_propagate, smoother_open_node        (when smoothing)
+    build_rows        the candidate rows of every observation      (generated dispatch)
+    ukf_update / ekf_update (+ smoother sums)     UKF: observations at sigma points (generated)
+    after_update      per-observation bookkeeping (odometer rejection timer)   (generated)
+    smoother_close_node, feedback, store
+
+All stages read and write one work record (``Work``, a numba structref of arrays allocated once
+by ``make_work``, passed by reference); settings come as named records (``LoopPar``, and one
+parameter record per observation). Frames (docs/conventions.md): ``C_nb`` with ``v_n = C_nb @ v_b``, ENU; ``f_b``,
+``dtheta_b``, ``dvel_b`` body-frame (x forward, y left, z up); ``q_nb`` scalar-last.
+
+Smoother bookkeeping (exact RTS at *nodes*, low memory). Nodes are every ``node_every`` epochs.
+Over a chunk from node j to node j+M the forward pass accumulates
+  C = cov(e_j^+, e_k)  (C <- C Phi^T at each prediction, C <- C - L K^T at each update,
+                        L = cov(e_j^+, nu_k) = C H^T (EKF) or C P^-^-1 Pxz (UKF)),
+  a = sum L S^-1 nu    (fixed-point smoothing of node j by the measurements inside the chunk),
+  D = sum L S^-1 L^T,
+and at node j+M, with J = C (P^-_{j+M})^-1 (the multi-step RTS gain), stores
+  a' = a + J dx_{j+M},  W = P_j^+ - D - J C^T.
+Because future measurements depend on e_j only through e_{j+M} (Markov), the smoothed error of
+the corrected node state is then exactly s_j = a'_j + J_j s_{j+M}, P^s_j = W_j + J_j P^s_{j+M} J_j^T
+(the backward pass in ``smoother.py``). Storage: one (a', J, W) per node instead of Phi and two
+covariances per epoch.
+"""
+from __future__ import annotations
+
+import math
+from collections import namedtuple
+
+import numba
+import numpy as np
+from numba.core import types as _nbtypes
+from numba.experimental import structref
+
+from navcore.nbgeo import OMEGA_IE, dcm_into_nb, earth_rate_nb, quat_rotvec_left_nb, rotvec_dcm_into_nb
+
+from .ekf import ekf_predict_csr, ekf_update_scalar
+from .errormodel import discretize_sparse, error_model_F
+from .filter_linalg import chol_lower, chol_solve_vec, csr_rows, symmetrize
+from .mechanization import mech_step
+from .ukf import ukf_predict_csr
+
+N_NOISE = 6          # white process-noise inputs (gyro, accelerometer) of the error model
+
+# --------------------------------------------------------------------------- named records
+ImuInput = namedtuple("ImuInput", "time_s dtheta_b dvel_b")
+InitState = namedtuple("InitState", "q_nb v_n llh bias P")      # bias = [b_g (3), b_a (3), k_odo]
+LoopPar = namedtuple("LoopPar", [
+    "k0", "dec", "w_sign", "node_every", "n_consider",          # int, int, float, int, int
+    "gyro_arw", "accel_vrw", "psd_bg", "psd_ba", "tau_g", "tau_a", "psd_k",
+    "sqrt_c", "wm0", "wc0", "wi"])                               # UKF weights (ukf.ukf_weights)
+_OUT_FIELDS = ("nav", "bias", "dx", "dP", "nrm", "flag", "node_a", "node_J", "node_W", "node_epoch", "P_last")
+
+
+@structref.register
+class _RecordType(_nbtypes.StructRef):
+    """A mutable record of arrays passed to compiled code by reference (one pointer), so that a
+    stage taking the whole work record costs neither call overhead nor compile time per field."""
+
+    def preprocess_fields(self, fields):
+        return tuple((name, _nbtypes.unliteral(typ)) for name, typ in fields)
+
+
+class _ArrayRecord(structref.StructRefProxy):
+    """Python side of a record: its arrays (shared with the compiled struct) by attribute."""
+
+    def __getattr__(self, name):
+        arrs = self.__dict__.get("_arrays")
+        if arrs is not None and name in arrs:
+            return arrs[name]
+        raise AttributeError(name)
+
+
+def _record(ctor, fields, arrays):
+    r = ctor(tuple(arrays[f] for f in fields))
+    r._arrays = dict(arrays)
+    return r
+
+
+class LoopOut(_ArrayRecord):
+    """The loop's outputs: nav (n_ep, 10) [q_nb, v_n, llh], bias (n_ep, 7) [b_g, b_a, k_odo],
+    dx / dP (n_ep, nx) fed-back errors and variances, nrm / flag (n_ep, n_slots) normalised
+    innovations and 0/1/2 (not a candidate / used / rejected), smoother nodes (node_a, node_J,
+    node_W, node_epoch), P_last (nx, nx) the final covariance."""
+
+
+@structref.register
+class _OutType(_RecordType):
+    pass
+
+
+structref.define_proxy(LoopOut, _OutType, list(_OUT_FIELDS))
+
+_WORK_FIELDS = {
+    # navigator
+    "q_nb": (4,), "v_n": (3,), "llh": (3,), "b_g": (3,), "b_a": (3,), "k_odo": (1,),
+    "C_nb": (3, 3), "dtheta_b": (3,), "dvel_b": (3,), "dtheta_prev": (3,), "dvel_prev": (3,),
+    # epoch sums: sum dvel_b, sum v_n dt, sum dtheta_b, [sum dt]
+    "sum_dvel_b": (3,), "sum_v_dt": (3,), "sum_dtheta_b": (3,), "sum_dt": (1,), "f_n": (3,),
+    # error model
+    "x": ("nx",), "P": ("nx", "nx"), "F": ("nx", "nx"), "G": ("nx", "nw"), "Phi": ("nx", "nx"),
+    "Gam": ("nx", "nw"), "T1": ("nx", "nx"), "qw": ("nw",), "Qadd": ("nx", "nx"),
+    "f_cnt": ("nx", "i"), "f_idx": ("nx", "nx", "i"), "f_val": ("nx", "nx"),
+    "phi_cnt": ("nx", "i"), "phi_idx": ("nx", "nx", "i"), "phi_val": ("nx", "nx"),
+    # prediction
+    "xm": ("nx",), "Pm": ("nx", "nx"), "L": ("nx", "nx"), "Y": ("nx", "naug"), "chi0": ("nx",),
+    # candidate rows of the epoch: slot, innovation reference z, variance r, gate [lo, hi]
+    "row_slot": ("ns", "i"), "row_z": ("ns",), "row_r": ("ns",), "row_lo": ("ns",), "row_hi": ("ns",),
+    "active": ("no", "i"), "aux": ("na",), "mem": ("nm",),
+    # UKF update
+    "xs": ("nx",), "C_true": (3, 3), "v_true": (3,), "R3": (3, 3), "hv": ("nsx",),
+    "Zs": ("ns", "npts"), "zhat": ("ns",), "Pzz": ("ns", "ns"), "Pxz": ("nx", "ns"), "Lz": ("ns", "ns"),
+    "u": ("ns",), "sel": ("ns", "i"), "nis": ("ns",), "KT": ("ns", "nx"), "Lm": ("nx", "nx"),
+    "x_out": ("nx",),
+    # EKF update
+    "H": ("ns", "nx"), "ph": ("nx",),
+    # Schmidt consider states
+    "cons": (2, "i"), "cons_x": (2,), "cons_P": (2, "nx"),
+    # smoother chunk sums
+    "Cs": ("nx", "nx"), "Cs2": ("nx", "nx"), "a_acc": ("nx",), "D_acc": ("nx", "nx"), "P_node": ("nx", "nx"),
+    "Lc": ("nx", "ns"), "Lp": ("nx", "nx"), "colv": ("nx",), "h_idx": ("nx", "i"),
+}
+
+
+class Work(_ArrayRecord):
+    """The closed loop's work record (fields: ``_WORK_FIELDS``), allocated once per run."""
+
+
+@structref.register
+class _WorkType(_RecordType):
+    pass
+
+
+structref.define_proxy(Work, _WorkType, list(_WORK_FIELDS))
+
+
+@numba.njit(cache=True)
+def _new_work(a):
+    """Work from a tuple of its arrays in field order (compiled once and cached: the structref's
+    own Python constructor would be compiled anew in every process)."""
+    return Work(a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7], a[8], a[9], a[10], a[11], a[12], a[13], a[14],
+        a[15], a[16], a[17], a[18], a[19], a[20], a[21], a[22], a[23], a[24], a[25], a[26], a[27], a[28], a[29],
+        a[30], a[31], a[32], a[33], a[34], a[35], a[36], a[37], a[38], a[39], a[40], a[41], a[42], a[43], a[44],
+        a[45], a[46], a[47], a[48], a[49], a[50], a[51], a[52], a[53], a[54], a[55], a[56], a[57], a[58], a[59],
+        a[60], a[61], a[62], a[63], a[64], a[65], a[66], a[67], a[68], a[69], a[70], a[71], a[72], a[73])
+
+
+@numba.njit(cache=True)
+def _new_out(a):
+    """LoopOut from a tuple of its arrays in field order (compiled once and cached: the structref's
+    own Python constructor would be compiled anew in every process)."""
+    return LoopOut(a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7], a[8], a[9], a[10])
+
+
+def make_work(nx: int, n_slots: int, n_obs: int, n_aux: int, n_mem: int, consider=(2, 11)) -> Work:
+    """Allocate the work record (every array zero; ``cons`` = the consider-state indices)."""
+    naug = nx + N_NOISE
+    dims = {"nx": nx, "nw": N_NOISE, "naug": naug, "ns": n_slots, "no": n_obs, "na": max(n_aux, 1),
+            "nm": max(n_mem, 1), "nsx": max(n_slots, nx), "npts": 2 * naug + 1}
+    arrs = {}
+    for name, shape in _WORK_FIELDS.items():
+        dtype = np.int64 if shape[-1] == "i" else np.float64
+        shp = tuple(dims[s] if isinstance(s, str) else s for s in shape if s != "i")
+        arrs[name] = np.zeros(shp, dtype)
+    arrs["cons"][:] = consider
+    return _record(_new_work, _WORK_FIELDS, arrs)
+
+
+def make_out(n_ep: int, nx: int, n_slots: int, n_nodes: int) -> LoopOut:
+    """Allocate the loop's outputs (n_nodes: smoother node capacity, at least 1)."""
+    return _record(_new_out, _OUT_FIELDS, dict(
+        nav=np.zeros((n_ep, 10)), bias=np.zeros((n_ep, 7)), dx=np.zeros((n_ep, nx)), dP=np.zeros((n_ep, nx)),
+        nrm=np.zeros((n_ep, n_slots), np.float32), flag=np.zeros((n_ep, n_slots), np.int8),
+        node_a=np.zeros((n_nodes, nx)), node_J=np.zeros((n_nodes, nx, nx)), node_W=np.zeros((n_nodes, nx, nx)),
+        node_epoch=np.zeros(n_nodes + 1, np.int64), P_last=np.zeros((nx, nx))))
+
+
+# --------------------------------------------------------------------------- per IMU sample
+@numba.njit(cache=True)
+def imu_start(w, imu, k0):
+    """Previous (bias-compensated) increments for the first coning / sculling step."""
+    t = imu.time_s
+    dt0 = t[k0 + 1] - t[k0] if k0 + 1 < t.shape[0] else 0.0
+    for i in range(3):
+        w.dtheta_prev[i] = imu.dtheta_b[k0, i] - w.b_g[i] * dt0
+        w.dvel_prev[i] = imu.dvel_b[k0, i] - w.b_a[i] * dt0
+
+
+@numba.njit(cache=True)
+def imu_sample(w, imu, kk, w_sign):
+    """Compensate sample kk, step the navigator, add to the epoch sums. Returns dt."""
+    dt = imu.time_s[kk] - imu.time_s[kk - 1]
+    th, vl = w.dtheta_b, w.dvel_b
+    for i in range(3):
+        th[i] = imu.dtheta_b[kk, i] - w.b_g[i] * dt
+        vl[i] = imu.dvel_b[kk, i] - w.b_a[i] * dt
+    if w_sign < 0:
+        reverse_earth_rate(w, dt)
+    for i in range(3):
+        w.sum_dvel_b[i] += vl[i]
+        w.sum_dtheta_b[i] += th[i]
+    mech_step(w.q_nb, w.v_n, w.llh, th, vl, w.dtheta_prev, w.dvel_prev, dt, w.q_nb, w.v_n, w.llh)
+    for i in range(3):
+        w.dtheta_prev[i] = th[i]
+        w.dvel_prev[i] = vl[i]
+        w.sum_v_dt[i] += w.v_n[i] * dt
+    w.sum_dt[0] += dt
+    return dt
+
+
+@numba.njit(cache=True)
+def reverse_earth_rate(w, dt):
+    """Time-reversed navigator: the Earth turns the other way. mech_step applies +omega_ie; move
+    the difference to the body side (attitude: +2 C_bn w_ie dt; velocity: Coriolis +4 w_ie x v dt
+    and the half-interval frame rotation of f)."""
+    C, th, vl, v = w.C_nb, w.dtheta_b, w.dvel_b, w.v_n
+    dcm_into_nb(w.q_nb, C)
+    wy, wz = earth_rate_nb(w.llh[0])
+    ay_ = 2.0 * wy * dt
+    az_ = 2.0 * wz * dt
+    for i in range(3):
+        th[i] += C[0, i] * 0.0 + C[1, i] * ay_ + C[2, i] * az_
+    fnx = C[0, 0] * vl[0] + C[0, 1] * vl[1] + C[0, 2] * vl[2]
+    fny = C[1, 0] * vl[0] + C[1, 1] * vl[1] + C[1, 2] * vl[2]
+    fnz = C[2, 0] * vl[0] + C[2, 1] * vl[1] + C[2, 2] * vl[2]
+    # 4 w x v dt  +  (w dt) x f_dt   (w = [0, wy, wz])
+    cx = 4.0 * (wy * v[2] - wz * v[1]) * dt + (wy * fnz - wz * fny) * dt
+    cy = 4.0 * (wz * v[0]) * dt + (wz * fnx) * dt
+    cz = 4.0 * (-wy * v[0]) * dt + (-wy * fnx) * dt
+    for i in range(3):
+        vl[i] += C[0, i] * cx + C[1, i] * cy + C[2, i] * cz
+
+
+# --------------------------------------------------------------------------- per epoch: model, prediction
+@numba.njit(cache=True)
+def epoch_model(w, lp):
+    """C_nb and f_n of the epoch, F, G, Phi (and its row lists), Gam, Qw and Q_add."""
+    C, dt_ep = w.C_nb, w.sum_dt[0]
+    nx = w.x.shape[0]
+    dcm_into_nb(w.q_nb, C)
+    for i in range(3):
+        w.f_n[i] = (C[i, 0] * w.sum_dvel_b[0] + C[i, 1] * w.sum_dvel_b[1] + C[i, 2] * w.sum_dvel_b[2]) / dt_ep
+    error_model_F(C, w.v_n, w.llh, w.f_n, lp.tau_g, lp.tau_a, lp.w_sign, w.F, w.G)
+    discretize_sparse(w.F, w.G, dt_ep, w.Phi, w.Gam, w.T1, w.f_cnt, w.f_idx, w.f_val)
+    csr_rows(w.Phi, w.phi_cnt, w.phi_idx, w.phi_val)
+    for i in range(3):
+        w.qw[i] = lp.gyro_arw * lp.gyro_arw / dt_ep
+        w.qw[3 + i] = lp.accel_vrw * lp.accel_vrw / dt_ep
+    for i in range(nx):
+        for k in range(nx):
+            w.Qadd[i, k] = 0.0
+    for i in range(9, 12):
+        w.Qadd[i, i] = lp.psd_bg * dt_ep
+    for i in range(12, 15):
+        w.Qadd[i, i] = lp.psd_ba * dt_ep
+    if nx > 15:
+        w.Qadd[15, 15] = lp.psd_k * dt_ep
+
+
+@numba.njit(cache=True)
+def predict_ukf(w, lp):
+    ukf_predict_csr(w.x, w.P, (w.phi_cnt, w.phi_idx, w.phi_val), w.Gam, w.qw, w.Qadd,
+                    (lp.sqrt_c, lp.wm0, lp.wc0, lp.wi), (w.L, w.Y, w.chi0), w.xm, w.Pm)
+
+
+@numba.njit(cache=True)
+def predict_ekf(w, lp):
+    ekf_predict_csr(w.x, w.P, w.phi_cnt, w.phi_idx, w.phi_val, w.Gam, w.qw, w.Qadd, w.T1, w.Pm, w.xm)
+
+
+# --------------------------------------------------------------------------- smoother
+@numba.njit(cache=True)
+def smoother_reset(w):
+    """Start a chunk at the current (corrected) epoch: C = P_node = P, a = 0, D = 0."""
+    nx = w.x.shape[0]
+    for i in range(nx):
+        w.a_acc[i] = 0.0
+        for k in range(nx):
+            w.P_node[i, k] = w.P[i, k]
+            w.Cs[i, k] = w.P[i, k]
+            w.D_acc[i, k] = 0.0
+
+
+@numba.njit(cache=True)
+def smoother_propagate(w):
+    """C <- C Phi^T."""
+    nx = w.x.shape[0]
+    Cs, Cs2 = w.Cs, w.Cs2
+    for i in range(nx):
+        for r in range(nx):
+            s = 0.0
+            for a in range(w.phi_cnt[r]):
+                s += Cs[i, w.phi_idx[r, a]] * w.phi_val[r, a]
+            Cs2[i, r] = s
+    for i in range(nx):
+        for r in range(nx):
+            Cs[i, r] = Cs2[i, r]
+
+
+@numba.njit(cache=True)
+def smoother_open_node(w, out, n):
+    """At a node (before its update): J = C Pm^-1, a' = a (J dx added after the update), W."""
+    nx = w.x.shape[0]
+    chol_lower(w.Pm, w.L, nx)
+    J = out.node_J[n]
+    for i in range(nx):
+        for c in range(nx):
+            w.colv[c] = w.Cs[i, c]
+        chol_solve_vec(w.L, w.colv, w.colv, nx)
+        for c in range(nx):
+            J[i, c] = w.colv[c]
+    for i in range(nx):
+        for k in range(i + 1, nx):
+            w.D_acc[k, i] = w.D_acc[i, k]
+    for i in range(nx):
+        out.node_a[n, i] = w.a_acc[i]
+        for k in range(nx):
+            s = 0.0
+            for c in range(nx):
+                s += J[i, c] * w.Cs[k, c]
+            out.node_W[n, i, k] = w.P_node[i, k] - w.D_acc[i, k] - s
+
+
+@numba.njit(cache=True)
+def smoother_close_node(w, out, n, ep):
+    """After the node's update: a' += J dx; the next chunk starts here. Returns n + 1."""
+    nx = w.x.shape[0]
+    for i in range(nx):
+        s = 0.0
+        for c in range(nx):
+            s += out.node_J[n, i, c] * w.x[c]
+        out.node_a[n, i] += s
+    out.node_epoch[n + 1] = ep
+    smoother_reset(w)
+    return n + 1
+
+
+@numba.njit(cache=True)
+def smoother_sums_ukf(w, ms):
+    """UKF update inside a chunk: L = C Pm_prior^-1 Pxz_s; a += L u; D += L Pzz^-1 L^T; C -= L K^T."""
+    nx = w.x.shape[0]
+    Lc, Cs = w.Lc, w.Cs
+    for aa in range(ms):
+        for i in range(nx):
+            w.colv[i] = w.Pxz[i, aa]
+        chol_solve_vec(w.Lm, w.colv, w.colv, nx)
+        for i in range(nx):
+            s = 0.0
+            for c in range(nx):
+                s += Cs[i, c] * w.colv[c]
+            Lc[i, aa] = s
+    for i in range(nx):
+        s = 0.0
+        for aa in range(ms):
+            s += Lc[i, aa] * w.u[aa]
+        w.a_acc[i] += s
+    for i in range(nx):
+        for aa in range(ms):
+            w.hv[aa] = Lc[i, aa]
+        chol_solve_vec(w.Lz, w.hv, w.hv, ms)
+        for aa in range(ms):
+            w.Lp[aa, i] = w.hv[aa]
+    for i in range(nx):
+        for k in range(nx):
+            s2 = 0.0
+            for aa in range(ms):
+                s2 += Lc[i, aa] * w.KT[aa, k]
+            Cs[i, k] -= s2
+        for k in range(i, nx):
+            s = 0.0
+            for aa in range(ms):
+                s += Lc[i, aa] * w.Lp[aa, k]
+            w.D_acc[i, k] += s
+
+
+@numba.njit(cache=True)
+def smoother_sums_ekf(w, h, q, S):
+    """EKF scalar update inside a chunk: L = C h^T; a += L nu/S; D += L L^T/S; C -= L (ph/S)^T."""
+    nx = w.x.shape[0]
+    hn = 0
+    for k in range(nx):
+        if h[k] != 0.0:
+            w.h_idx[hn] = k
+            hn += 1
+    for i in range(nx):
+        s = 0.0
+        for b in range(hn):
+            s += w.Cs[i, w.h_idx[b]] * h[w.h_idx[b]]
+        w.colv[i] = s
+    iS = 1.0 / S
+    g = q * math.sqrt(S) * iS
+    for i in range(nx):
+        w.a_acc[i] += w.colv[i] * g
+        ci = w.colv[i] * iS
+        for k in range(nx):
+            w.Cs[i, k] -= ci * w.ph[k]
+        for k in range(i, nx):
+            w.D_acc[i, k] += ci * w.colv[k]
+
+
+# --------------------------------------------------------------------------- Schmidt consider states
+@numba.njit(cache=True, inline="always")
+def consider_save(w, x, P, nc):
+    """Keep the consider states' means and covariance rows before an optimal update."""
+    for j in range(nc):
+        w.cons_x[j] = x[w.cons[j]]
+        for k in range(P.shape[0]):
+            w.cons_P[j, k] = P[w.cons[j], k]
+
+
+@numba.njit(cache=True, inline="always")
+def consider_restore(w, x, P, nc):
+    """Schmidt update = the optimal one, except that consider states keep their mean and their own
+    covariance block (their cross-covariances with the estimated states stay updated)."""
+    for j in range(nc):
+        x[w.cons[j]] = w.cons_x[j]
+        for j2 in range(nc):
+            P[w.cons[j], w.cons[j2]] = w.cons_P[j, w.cons[j2]]
+
+
+# --------------------------------------------------------------------------- UKF update
+@numba.njit(cache=True)
+def ukf_sigma_point(w, p, sqrt_c, naug):
+    """Sigma point p of the redrawn prediction (centre, +j, -j) into w.xs and the true-state view
+    (C_true = R(psi) C_nb, v_true = v_n - dv) the observations read; returns its Zs column."""
+    nx = w.xm.shape[0]
+    if p == 0:
+        for i in range(nx):
+            w.xs[i] = w.xm[i]
+        col = 0
+    elif p <= nx:
+        for i in range(nx):
+            w.xs[i] = w.xm[i] + sqrt_c * w.Lm[i, p - 1]
+        col = p
+    else:
+        for i in range(nx):
+            w.xs[i] = w.xm[i] - sqrt_c * w.Lm[i, p - 1 - nx]
+        col = naug + 1 + (p - 1 - nx)
+    x, C, Ct = w.xs, w.C_nb, w.C_true
+    rotvec_dcm_into_nb(x[0], x[1], x[2], w.R3)
+    for i in range(3):
+        for j in range(3):
+            Ct[i, j] = w.R3[i, 0] * C[0, j] + w.R3[i, 1] * C[1, j] + w.R3[i, 2] * C[2, j]
+    for i in range(3):
+        w.v_true[i] = w.v_n[i] - x[3 + i]
+    return col
+
+
+@numba.njit(cache=True)
+def ukf_update(w, m, lp, nc):
+    """Sigma-point update of the m candidate rows, once ``Zs`` holds their predictions at the sigma
+    points (redrawn from (xm, Pm): see ``ukf.py``). Gating on the component-wise normalised
+    innovation; the accepted sub-problem is solved exactly (its moments are sub-blocks).
+    Leaves x_out, Pm (updated), nis, sel, and the compacted Pxz[:, :ms], Lz, u for the smoother.
+    Returns ms (number accepted)."""
+    nx = w.xm.shape[0]
+    naug = nx + N_NOISE
+    npts = 2 * naug + 1
+    wm0, wc0, wi, sqrt_c = lp.wm0, lp.wc0, lp.wi, lp.sqrt_c
+    Zs, zhat, Pzz, Pxz, Pm, Lm = w.Zs, w.zhat, w.Pzz, w.Pxz, w.Pm, w.Lm
+    consider_save(w, w.xm, Pm, nc)
+    for a in range(m):      # the 6 noise directions leave the error state at xm
+        for j in range(nx, naug):
+            Zs[a, 1 + j] = Zs[a, 0]
+            Zs[a, naug + 1 + j] = Zs[a, 0]
+    for a in range(m):
+        s = wm0 * Zs[a, 0]
+        for p in range(1, npts):
+            s += wi * Zs[a, p]
+        zhat[a] = s
+    for a in range(m):
+        for b in range(a, m):
+            s = wc0 * (Zs[a, 0] - zhat[a]) * (Zs[b, 0] - zhat[b])
+            for p in range(1, npts):
+                s += wi * (Zs[a, p] - zhat[a]) * (Zs[b, p] - zhat[b])
+            if a == b:
+                s += w.row_r[a]
+            Pzz[a, b] = s
+            Pzz[b, a] = s
+    for i in range(nx):
+        for a in range(m):
+            s = 0.0
+            for j in range(i + 1):      # Lm lower: Lm[i, j] = 0 for j > i
+                y = sqrt_c * Lm[i, j]
+                s += wi * y * (Zs[a, 1 + j] - zhat[a])
+                s -= wi * y * (Zs[a, naug + 1 + j] - zhat[a])
+            Pxz[i, a] = s
+    ms = 0
+    for a in range(m):
+        q = (w.row_z[a] - zhat[a]) / math.sqrt(Pzz[a, a])
+        w.nis[a] = q
+        if q >= w.row_lo[a] and q <= w.row_hi[a]:
+            w.sel[a] = 1
+            ms += 1
+        else:
+            w.sel[a] = 0
+    for i in range(nx):
+        w.x_out[i] = w.xm[i]
+    if ms > 0:
+        ukf_gain(w, m, ms)
+    consider_restore(w, w.x_out, Pm, nc)
+    return ms
+
+
+@numba.njit(cache=True)
+def ukf_gain(w, m, ms):
+    """Compact the accepted rows (in order) and apply x += Pxz Pzz^-1 nu, P -= Pxz K^T."""
+    nx = w.xm.shape[0]
+    Pzz, Pxz, Pm = w.Pzz, w.Pxz, w.Pm
+    c = 0
+    for a in range(m):
+        if w.sel[a] == 1:
+            w.u[c] = w.row_z[a] - w.zhat[a]
+            for i in range(nx):
+                Pxz[i, c] = Pxz[i, a]
+            c2 = 0
+            for b in range(m):
+                if w.sel[b] == 1:
+                    Pzz[c, c2] = Pzz[a, b]
+                    c2 += 1
+            c += 1
+    chol_lower(Pzz, w.Lz, ms)
+    chol_solve_vec(w.Lz, w.u, w.u, ms)          # u = Pzz_s^-1 nu_s
+    for i in range(nx):
+        s = 0.0
+        for a in range(ms):
+            s += Pxz[i, a] * w.u[a]
+        w.x_out[i] = w.xm[i] + s
+    for i in range(nx):
+        for a in range(ms):
+            w.hv[a] = Pxz[i, a]
+        chol_solve_vec(w.Lz, w.hv, w.hv, ms)
+        for a in range(ms):
+            w.KT[a, i] = w.hv[a]
+    for i in range(nx):
+        for k in range(i, nx):
+            s = 0.0
+            for a in range(ms):
+                s += Pxz[i, a] * w.KT[a, k]
+            Pm[i, k] -= s
+            if k != i:
+                Pm[k, i] = Pm[i, k]
+    symmetrize(Pm, nx)
+
+
+@numba.njit(cache=True)
+def ukf_finish(w, out, ep, m, ms, smooth_sums):
+    """Flags and normalised innovations of the epoch; smoother sums; x, P <- the update."""
+    nx = w.x.shape[0]
+    for a in range(m):
+        out.nrm[ep, w.row_slot[a]] = w.nis[a]
+        out.flag[ep, w.row_slot[a]] = 1 if w.sel[a] == 1 else 2
+    if smooth_sums and ms > 0:
+        smoother_sums_ukf(w, ms)
+    for i in range(nx):
+        w.x[i] = w.x_out[i]
+        for k in range(nx):
+            w.P[i, k] = w.Pm[i, k]
+
+
+# --------------------------------------------------------------------------- EKF update
+@numba.njit(cache=True)
+def ekf_update(w, out, ep, m, nc, smooth_sums):
+    """Sequential scalar updates of the m candidate rows (Jacobian rows in w.H by slot), each gated
+    on its normalised innovation, Schmidt consider states held, smoother sums per accepted row."""
+    nx = w.x.shape[0]
+    for i in range(nx):
+        w.x[i] = w.xm[i]
+        for k in range(nx):
+            w.P[i, k] = w.Pm[i, k]
+    for a in range(m):
+        o = w.row_slot[a]
+        consider_save(w, w.x, w.P, nc)
+        q, S, ok = ekf_update_scalar(w.x, w.P, w.H[o], w.row_z[a], w.row_r[a], w.row_lo[a], w.row_hi[a], w.ph,
+                                     False)
+        consider_restore(w, w.x, w.P, nc)
+        out.nrm[ep, o] = q
+        out.flag[ep, o] = 1 if ok else 2
+        if ok and smooth_sums:
+            smoother_sums_ekf(w, w.H[o], q, S)
+    if m > 0:
+        symmetrize(w.P, nx)
+
+
+# --------------------------------------------------------------------------- feedback, output
+@numba.njit(cache=True)
+def feedback(w):
+    """Closed loop: apply the estimated errors to the navigator and the biases, reset the error
+    state and the epoch sums."""
+    x = w.x
+    nx = x.shape[0]
+    quat_rotvec_left_nb(w.q_nb, x[0], x[1], x[2])
+    for i in range(3):
+        w.v_n[i] -= x[3 + i]
+        w.llh[i] -= x[6 + i]
+        w.b_g[i] += x[9 + i]
+        w.b_a[i] += x[12 + i]
+    if nx > 15:
+        w.k_odo[0] += x[15]
+
+
+@numba.njit(cache=True)
+def epoch_reset(w, dt):
+    """After storing: the bias change applies to the previous increments too; zero x and sums."""
+    x = w.x
+    for i in range(3):
+        w.dtheta_prev[i] -= x[9 + i] * dt
+        w.dvel_prev[i] -= x[12 + i] * dt
+    for i in range(x.shape[0]):
+        x[i] = 0.0
+    for i in range(3):
+        w.sum_dvel_b[i] = 0.0
+        w.sum_v_dt[i] = 0.0
+        w.sum_dtheta_b[i] = 0.0
+    w.sum_dt[0] = 0.0
+
+
+@numba.njit(cache=True)
+def store(w, out, ep):
+    for i in range(4):
+        out.nav[ep, i] = w.q_nb[i]
+    for i in range(3):
+        out.nav[ep, 4 + i] = w.v_n[i]
+        out.nav[ep, 7 + i] = w.llh[i]
+        out.bias[ep, i] = w.b_g[i]
+        out.bias[ep, 3 + i] = w.b_a[i]
+    out.bias[ep, 6] = w.k_odo[0]
+    for i in range(w.x.shape[0]):
+        out.dx[ep, i] = w.x[i]
+        out.dP[ep, i] = w.P[i, i]
+
+
+@numba.njit(cache=True)
+def loop_start(w, init, out, lp, imu):
+    """Navigator and covariance from the initial state; epoch 0 stored; first smoother chunk."""
+    nx = w.x.shape[0]
+    for i in range(4):
+        w.q_nb[i] = init.q_nb[i]
+    for i in range(3):
+        w.v_n[i] = init.v_n[i]
+        w.llh[i] = init.llh[i]
+        w.b_g[i] = init.bias[i]
+        w.b_a[i] = init.bias[3 + i]
+    w.k_odo[0] = init.bias[6]
+    for i in range(nx):
+        w.x[i] = 0.0
+        for k in range(nx):
+            w.P[i, k] = init.P[i, k]
+    store(w, out, 0)
+    if lp.node_every > 0:
+        out.node_epoch[0] = 0
+        smoother_reset(w)
+    imu_start(w, imu, lp.k0)
+
+
+@numba.njit(cache=True)
+def clear_epoch_outputs(out, ep):
+    for a in range(out.flag.shape[1]):
+        out.flag[ep, a] = 0
+        out.nrm[ep, a] = 0.0
