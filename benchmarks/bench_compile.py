@@ -4,8 +4,9 @@ Writes a one-hour synthetic schema log folder (the analytic example trajectory o
 ``bench_estimator``: 200 Hz IMU, 100 Hz odometer and pendulums, meta.json with the launch), then
 runs ``python -m scenarios.cli estimate LOGS --out DIR`` in fresh processes:
 
-- ``cold``: with an empty numba cache (``NUMBA_CACHE_DIR`` = a new empty folder), i.e. a fresh
-  install: every kernel the run uses is compiled;
+- ``cold``: with an empty numba cache (``NUMBA_CACHE_DIR`` = a new empty folder) and an empty
+  pigtwin kernel cache (``PIGTWIN_CACHE``), i.e. a fresh install: every kernel the run uses is
+  compiled;
 - ``warm``: the same command again with that cache filled.
 
 ``compile ~= cold - warm`` (the rest of a run is the same work). Each source tree given with
@@ -67,7 +68,9 @@ def cpu_model() -> str:
 
 
 def run_once(tree: Path, logs: Path, cache: Path, out: Path, filt: str) -> float:
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), PYTHONPATH=str(tree), NUMBA_NUM_THREADS="1")
+    # an empty numba cache and an empty pigtwin kernel cache: a fresh install
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache / "numba"), PIGTWIN_CACHE=str(cache / "pigtwin"),
+               PYTHONPATH=str(tree), NUMBA_NUM_THREADS="1")
     cmd = [sys.executable, "-m", "scenarios.cli", "estimate", str(logs), "--out", str(out), "--filter", filt]
     t0 = time.perf_counter()
     r = subprocess.run(cmd, cwd=tree, env=env, capture_output=True, text=True)

@@ -17,8 +17,14 @@ Targets: UKF >= 100,000 IMU samples/s, EKF >= 200,000; smoother adds at most the
 peak memory < 1 kB per IMU sample.
 
     python benchmarks/bench_estimator.py [--hours 1.0] [--repeats 4]
+    python benchmarks/bench_estimator.py --baseline /tmp/pigtwin-base [--rounds 2]
 
-Writes benchmarks/results/estimator.json.
+With ``--baseline DIR`` (a checkout of another commit, e.g. ``git worktree add DIR <commit>``) the
+benchmark runs in both trees in turn (baseline, this tree, baseline, ...; one repeat each per
+round, fresh processes), and reports best-of throughputs, their ratios (this / baseline) and the
+memory per sample of each: the before/after comparison measured in the same run.
+
+Writes benchmarks/results/estimator.json (estimator_vs_baseline.json with --baseline).
 """
 from __future__ import annotations
 
@@ -112,7 +118,11 @@ def main(argv=None) -> int:
     ap.add_argument("--hours", type=float, default=1.0)
     ap.add_argument("--repeats", type=int, default=4)
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "estimator.json"))
+    ap.add_argument("--baseline", default=None, help="source tree of the commit to compare with")
+    ap.add_argument("--rounds", type=int, default=2)
     a = ap.parse_args(argv)
+    if a.baseline:
+        return compare_with_baseline(a)
     from navcore.schema import write_json_atomic
     from estimator.config import EstimatorConfig
     from estimator.runner import estimate
@@ -183,6 +193,45 @@ def main(argv=None) -> int:
     print(f"load average {res['load_average']}; pass: {res['pass']}")
     write_json_atomic(a.out, res)
     print(f"wrote {a.out}")
+    return 0
+
+
+def compare_with_baseline(a) -> int:
+    """Interleaved runs of this benchmark in the baseline tree and in this one (fresh processes)."""
+    import json
+    import subprocess
+    import tempfile
+
+    from navcore.schema import write_json_atomic
+    trees = {"before": Path(a.baseline).resolve(), "after": ROOT}
+    best = {k: {} for k in trees}
+    mem = {k: [] for k in trees}
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in range(a.rounds):
+            for label, tree in trees.items():
+                out = Path(tmp) / f"{label}_{r}.json"
+                env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_NUM_THREADS="1")
+                cmd = [sys.executable, str(tree / "benchmarks" / "bench_estimator.py"), "--hours", str(a.hours),
+                       "--repeats", "1", "--out", str(out)]
+                subprocess.run(cmd, cwd=tree, env=env, check=True, stdout=subprocess.DEVNULL)
+                res = json.loads(out.read_text())
+                for k, row in res["rows"].items():
+                    best[label][k] = max(best[label].get(k, 0.0), row["imu_samples_per_s"])
+                mem[label].append(res["peak_bytes_per_imu_sample"])
+    rows = {k: {"before": best["before"][k], "after": best["after"][k], "ratio": best["after"][k] / best["before"][k]}
+            for k in best["after"]}
+    print(f"{'run':<16}{'before [IMU/s]':>16}{'after [IMU/s]':>16}{'after/before':>14}")
+    for k, row in rows.items():
+        print(f"{k:<16}{row['before']:>16,.0f}{row['after']:>16,.0f}{row['ratio']:>14.3f}")
+    print(f"peak traced memory per IMU sample: before {min(mem['before']):.0f} B, after {min(mem['after']):.0f} B")
+    from bench_compile import cpu_model
+    res = {"rows": rows, "memory_bytes_per_imu_sample": {k: min(v) for k, v in mem.items()},
+           "trees": {k: str(v) for k, v in trees.items()}, "rounds": a.rounds, "hours": a.hours,
+           "target_ratio_min": 0.9, "pass": all(r["ratio"] >= 0.9 for r in rows.values()),
+           "cpu": cpu_model(), "load_average_end": os.getloadavg()}
+    out = Path(a.out).with_name("estimator_vs_baseline.json") if a.out.endswith("estimator.json") else Path(a.out)
+    write_json_atomic(out, res)
+    print(f"load average {os.getloadavg()}; pass (all ratios >= 0.9): {res['pass']}; wrote {out}")
     return 0
 
 

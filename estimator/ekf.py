@@ -2,7 +2,7 @@
 
 Prediction ``P = Phi P Phi^T + Gam Qw Gam^T + Q_add`` skips the structural zeros of Phi. The
 measurement update processes the (diagonal-R) observations one scalar at a time, each with the
-analytic Jacobian row of ``errormodel.observe`` at x = 0, which for accepted measurements equals
+analytic Jacobian row of its observation module (``estimator.observations``) at x = 0, which for accepted measurements equals
 the batch Kalman update (``P = (I - K H) P``) in exact arithmetic. Each scalar is gated on its
 normalised innovation before it is used.
 """

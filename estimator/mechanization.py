@@ -72,8 +72,8 @@ class NavState:
             object.__setattr__(self, name, float(getattr(self, name)))
 
     @classmethod
-    def fromeuler_nb(cls, time_s, lat_rad, lon_rad, height_m, vel_n, roll_rad, pitch_rad, heading_rad) -> "NavState":
-        q = _rot.quat_fromdcm_nb(_rot.dcm_fromeuler_nb(roll_rad, pitch_rad, heading_rad))
+    def from_euler(cls, time_s, lat_rad, lon_rad, height_m, vel_n, roll_rad, pitch_rad, heading_rad) -> "NavState":
+        q = _rot.quat_from_dcm(_rot.dcm_from_euler(roll_rad, pitch_rad, heading_rad))
         return cls(time_s, lat_rad, lon_rad, height_m, np.asarray(vel_n, float), q)
 
     @property
@@ -83,7 +83,7 @@ class NavState:
     @property
     def euler(self) -> tuple[float, float, float]:
         """(roll, pitch, heading) [rad], navigation convention."""
-        r, p, h = _rot.euler_fromdcm_nb(_rot.dcm_from_quat(self.q_nb))
+        r, p, h = _rot.euler_from_dcm(_rot.dcm_from_quat(self.q_nb))
         return float(r), float(p), float(h)
 
 

@@ -22,6 +22,7 @@ from navcore.errors import InputError
 from . import observations as obs_registry
 from .config import EstimatorConfig
 from .errormodel import CONSIDER_STATES, STATE_NAMES
+from .observations._util import get as _get
 from .observations.pendulum import pendulum_kinematics
 from .ukf import ukf_weights
 
@@ -62,14 +63,6 @@ class Solution:
 
 
 # ----------------------------------------------------------------------------- inputs
-def _get(obj, name):
-    if obj is None:
-        return None
-    if isinstance(obj, dict):
-        return obj.get(name)
-    return getattr(obj, name, None)
-
-
 def _imu(logs):
     imu = _get(logs, "imu")
     if imu is None:

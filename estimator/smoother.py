@@ -1,7 +1,7 @@
 """Fixed-interval (RTS) smoothing of the closed-loop filter, and forward/reverse combination.
 
-The forward pass (``filter_core.run_closed_loop``) leaves, per smoother node, the multi-step RTS
-quantities (a', J, W) of its chunk (see filter_core's docstring). The backward pass here is
+The forward pass (the closed loop, ``estimator.stages``) leaves, per smoother node, the multi-step
+RTS quantities (a', J, W) of its chunk (see the docstring of ``estimator/stages.py``). The backward pass here is
 
     s_last = 0,  P^s_last = P^+_last,
     s_j = a'_j + J_j s_{j+1},   P^s_j = W_j + J_j P^s_{j+1} J_j^T,

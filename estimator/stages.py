@@ -81,6 +81,10 @@ class _ArrayRecord(structref.StructRefProxy):
 
 
 def _record(ctor, fields, arrays):
+    if numba.config.DISABLE_JIT:
+        # plain-Python reference run (NUMBA_DISABLE_JIT=1): the same stages on a plain record
+        from types import SimpleNamespace
+        return SimpleNamespace(**arrays)
     r = ctor(tuple(arrays[f] for f in fields))
     r._arrays = dict(arrays)
     return r
@@ -127,7 +131,7 @@ _WORK_FIELDS = {
     "cons": (2, "i"), "cons_x": (2,), "cons_P": (2, "nx"),
     # smoother chunk sums
     "Cs": ("nx", "nx"), "Cs2": ("nx", "nx"), "a_acc": ("nx",), "D_acc": ("nx", "nx"), "P_node": ("nx", "nx"),
-    "Lc": ("nx", "ns"), "Lp": ("nx", "nx"), "colv": ("nx",), "h_idx": ("nx", "i"),
+    "Lc": ("nx", "ns"), "Lp": ("ns", "nx"), "colv": ("nx",), "h_idx": ("nx", "i"),
 }
 
 
@@ -345,6 +349,17 @@ def smoother_close_node(w, out, n, ep):
 
 
 @numba.njit(cache=True)
+def solve_rows_t(Lz, M, out, ms, tmp):
+    """out[:ms, i] = (Lz Lz^T)^-1 M[i, :ms] for every row i of M (tmp: scratch of length >= ms)."""
+    for i in range(M.shape[0]):
+        for a in range(ms):
+            tmp[a] = M[i, a]
+        chol_solve_vec(Lz, tmp, tmp, ms)
+        for a in range(ms):
+            out[a, i] = tmp[a]
+
+
+@numba.njit(cache=True)
 def smoother_sums_ukf(w, ms):
     """UKF update inside a chunk: L = C Pm_prior^-1 Pxz_s; a += L u; D += L Pzz^-1 L^T; C -= L K^T."""
     nx = w.x.shape[0]
@@ -363,12 +378,7 @@ def smoother_sums_ukf(w, ms):
         for aa in range(ms):
             s += Lc[i, aa] * w.u[aa]
         w.a_acc[i] += s
-    for i in range(nx):
-        for aa in range(ms):
-            w.hv[aa] = Lc[i, aa]
-        chol_solve_vec(w.Lz, w.hv, w.hv, ms)
-        for aa in range(ms):
-            w.Lp[aa, i] = w.hv[aa]
+    solve_rows_t(w.Lz, Lc, w.Lp, ms, w.hv)
     for i in range(nx):
         for k in range(nx):
             s2 = 0.0
@@ -535,12 +545,7 @@ def ukf_gain(w, m, ms):
         for a in range(ms):
             s += Pxz[i, a] * w.u[a]
         w.x_out[i] = w.xm[i] + s
-    for i in range(nx):
-        for a in range(ms):
-            w.hv[a] = Pxz[i, a]
-        chol_solve_vec(w.Lz, w.hv, w.hv, ms)
-        for a in range(ms):
-            w.KT[a, i] = w.hv[a]
+    solve_rows_t(w.Lz, Pxz, w.KT, ms, w.hv)      # K^T = Pzz_s^-1 Pxz_s^T
     for i in range(nx):
         for k in range(i, nx):
             s = 0.0

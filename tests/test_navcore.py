@@ -135,3 +135,35 @@ def test_atomic_files_get_normal_permissions(tmp_path):
     umask = os.umask(0)
     os.umask(umask)
     assert (p.stat().st_mode & 0o777) == (0o666 & ~umask)
+
+
+def test_compiled_helpers_match_the_numpy_ones():
+    """navcore.nbgeo (the one numba copy) against navcore.geodesy / navcore.rotations."""
+    from navcore import nbgeo
+    rng = np.random.default_rng(4)
+    for _ in range(50):
+        lat, h = rng.uniform(-1.5, 1.5), rng.uniform(-500, 5000)
+        m, n = nbgeo.radii_nb(lat)
+        mr, nr = gd.radii(lat)
+        assert abs(m - mr) < 1e-8 * mr and abs(n - nr) < 1e-8 * nr
+        assert abs(nbgeo.normal_gravity_nb(lat, h) - gd.normal_gravity(lat, h)) < 1e-13
+        assert np.allclose(nbgeo.earth_rate_nb(lat), gd.earth_rate_n(lat)[1:], rtol=1e-15, atol=0)
+        p, q = rot.quat_normalize(rng.normal(size=4)), rot.quat_normalize(rng.normal(size=4))
+        assert np.allclose(nbgeo.quat_mul_nb(*p, *q), rot.quat_multiply(p, q), rtol=0, atol=1e-15)
+        c = np.array(nbgeo.dcm_nb(*p)).reshape(3, 3)
+        assert np.allclose(c, rot.dcm_from_quat(p), atol=1e-15)
+        C = np.zeros((3, 3))
+        nbgeo.dcm_into_nb(p, C)
+        assert np.array_equal(C, c)
+        assert np.allclose(nbgeo.euler_nb(*p), np.array(rot.euler_from_dcm(c)), atol=1e-12)
+        for scale in (1e-8, 1e-3, 0.5):
+            v = rng.normal(size=3) * scale
+            assert np.allclose(nbgeo.quat_from_rotvec_nb(*v), rot.quat_from_rotvec(v), rtol=1e-14, atol=1e-16)
+            R = np.zeros((3, 3))
+            nbgeo.rotvec_dcm_into_nb(*v, R)
+            assert np.allclose(R, rot.dcm_from_quat(rot.quat_from_rotvec(v)), atol=1e-15)
+            q1 = p.copy()
+            nbgeo.quat_rotvec_left_nb(q1, *v)
+            q2 = rot.quat_normalize(rot.quat_multiply(rot.quat_from_rotvec(v), p))
+            q2 = q2 if q2[3] >= 0 else -q2
+            assert np.allclose(q1, q2, atol=1e-15)
