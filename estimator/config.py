@@ -154,19 +154,22 @@ class NoiseModel:
     @classmethod
     def from_file(cls, path) -> "NoiseModel":
         """Load from YAML (.yaml/.yml) or JSON (.json). Missing keys keep their defaults."""
+        from navcore.yamlio import MAX_YAML_BYTES, load_yaml, read_yaml_file
         path = Path(path)
         if not path.exists():
             raise InputError("noise file not found", path=path)
-        text = path.read_text()
-        try:
-            if path.suffix.lower() == ".json":
-                d = json.loads(text)
-            else:
-                import yaml
-                d = yaml.safe_load(text)
-        except Exception as e:
-            raise InputError(f"not valid {'JSON' if path.suffix.lower() == '.json' else 'YAML'} "
-                             f"({type(e).__name__})", path=path) from None
+        if not path.is_file():
+            raise InputError("noise file is not a regular file", path=path)
+        if path.suffix.lower() == ".json":
+            try:
+                raw = path.read_bytes()[:MAX_YAML_BYTES + 1]
+                if len(raw) > MAX_YAML_BYTES:
+                    raise InputError("noise file larger than 4 MiB", path=path)
+                d = json.loads(raw.decode("utf-8"))
+            except (OSError, ValueError, RecursionError) as e:
+                raise InputError(f"not valid JSON ({type(e).__name__})", path=path) from None
+        else:
+            d = read_yaml_file(path, "noise file")
         return cls.from_dict(d if d is not None else {}, path=path)
 
     def to_file(self, path) -> Path:

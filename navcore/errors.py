@@ -8,6 +8,7 @@ class InputError(Exception):
         self.path = None if path is None else str(path)
         self.field = field
         self.row = row
+        self.message = message
         parts = []
         if self.path is not None:
             parts.append(self.path)
@@ -18,3 +19,10 @@ class InputError(Exception):
         prefix = ": ".join([", ".join(parts)]) if parts else ""
         text = f"{prefix}: {message}" if prefix else message
         super().__init__(" ".join(text.split()))
+
+
+def with_path(err: InputError, path) -> InputError:
+    """The same error naming ``path`` when it names no file yet (e.g. a section checked on its own)."""
+    if err.path is not None:
+        return err
+    return InputError(err.message, path=path, field=err.field, row=err.row)

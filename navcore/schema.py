@@ -249,6 +249,32 @@ def atomic_path(path) -> Iterator[Path]:
             tmp.unlink()
 
 
+def check_out_dir(path, field: str = "--out") -> Path:
+    """Refuse an output folder that cannot be written, before any work is done (InputError):
+    an existing file, a path under a file, or a folder (or its nearest existing parent) where a
+    probe file cannot be created (read-only, no permission, a read-only file system). Creates
+    nothing that stays behind: the probe is removed at once."""
+    out = Path(path)
+    if str(out) == "" or "\x00" in str(out):
+        raise InputError("empty or invalid output path", path=out, field=field)
+    if out.exists() and not out.is_dir():
+        raise InputError("exists and is not a folder", path=out, field=field)
+    base = out
+    while not base.exists():
+        if base.parent == base:
+            break
+        base = base.parent
+    if not base.is_dir():
+        raise InputError(f"{base} is not a folder", path=out, field=field)
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".pigtwin-write-probe-", dir=base)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as e:
+        raise InputError(f"not writable ({e.strerror or type(e).__name__} in {base})", path=out, field=field) from None
+    return out
+
+
 def write_json_atomic(path, obj) -> Path:
     with atomic_path(path) as tmp:
         tmp.write_text(json.dumps(obj, indent=2, sort_keys=True, default=_json_default) + "\n")

@@ -322,7 +322,7 @@ def build_dataset(family, runs: int, out, *, seed: int = 0, workers: int | None 
     fam = family if isinstance(family, fm.Family) else fm.load_family(family)
     if runs < 1:
         raise InputError(f"must be >= 1, got {runs}", field="--runs")
-    out = Path(out)
+    out = Path(out).resolve()          # task payloads carry absolute paths (Dask workers have another cwd)
     (out / "runs").mkdir(parents=True, exist_ok=True)
     (out / "failures").mkdir(exist_ok=True)
     meta = _load_or_init(out, fam, int(seed), int(runs))

@@ -12,6 +12,9 @@ import sys
 from pathlib import Path
 
 
+MAX_RUNS = 1_000_000
+
+
 def add_arguments(parser) -> None:
     parser.add_argument("family", help="family id (scenarios/families) or a family YAML path")
     parser.add_argument("--runs", type=int, required=True, help="number of runs")
@@ -39,10 +42,32 @@ def run(args) -> int:
         raise InputError(f"must be >= 0, got {args.retries}", field="--retries")
     if args.seed < 0:
         raise InputError(f"must be >= 0, got {args.seed}", field="--seed")
-    if not args.timeout > 0:
+    if not (args.timeout > 0 and args.timeout < float("inf")):
         raise InputError(f"must be > 0, got {args.timeout}", field="--timeout")
+    from navcore.schema import check_out_dir
+    from scenarios.simulate_cli import check_max_time, check_seed
+
+    check_seed(args.seed)
+    check_max_time(args.max_time)
+    if not 1 <= args.runs <= MAX_RUNS:
+        raise InputError(f"must be in 1..{MAX_RUNS}, got {args.runs}", field="--runs")
+    check_out_dir(args.out)
+    scheduler = None
+    if args.scheduler is not None:
+        from scenarios.execution import connect_scheduler
+
+        scheduler = connect_scheduler(args.scheduler)
+    try:
+        return _run(args, scheduler)
+    finally:
+        if scheduler is not None:
+            scheduler.close()
+
+
+def _run(args, scheduler) -> int:
+    from scenarios.dataset import build_dataset
     res = build_dataset(args.family, args.runs, args.out, seed=args.seed, workers=args.workers,
-                        scheduler=args.scheduler, timeout_s=args.timeout, retries=args.retries,
+                        scheduler=scheduler, timeout_s=args.timeout, retries=args.retries,
                         progress=(not args.no_progress) and sys.stderr.isatty(), max_time_s=args.max_time)
     print(f"{args.out}: {res['ok']} of {res['runs']} runs complete ({res['skipped']} already done, "
           f"{res['computed']} computed in {res['wall_s']:.0f} s), {res['failed']} failed, "

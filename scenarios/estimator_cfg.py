@@ -56,7 +56,7 @@ def config_from_dict(d: dict | None, where="<scenario>: estimator"):
         else:
             ok = True
         if not ok:
-            raise InputError(f"expected {type(ref).__name__}, got {v!r} (YAML reads 1.0e6 as text: write 1.0e+6)",
+            raise InputError(f"expected {type(ref).__name__}, got {v!r}",
                              path=where, field=k)
     kw.update(d)
     try:

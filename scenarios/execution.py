@@ -261,6 +261,41 @@ def _run_local(fn_name, book: _Book, workers: int, timeout_s: float | None, env:
 
 
 # ----------------------------------------------------------------------------- dask
+SCHEDULER_CONNECT_TIMEOUT_S = 10.0     # --scheduler: a scheduler that does not answer within this is an error
+
+
+def connect_scheduler(address, timeout_s: float | None = None):
+    """A ``distributed.Client`` for a scheduler address given on the command line, checked before any
+    work starts: a malformed address or a scheduler that does not answer within ``timeout_s``
+    (default ``SCHEDULER_CONNECT_TIMEOUT_S``, env ``PIGTWIN_SCHEDULER_TIMEOUT_S``) is an InputError
+    naming ``--scheduler``. The caller closes the client."""
+    import re
+
+    from navcore.errors import InputError
+
+    s = str(address).strip()
+    m = re.fullmatch(r"(?:(tcp|tls|ws|wss|ucx|inproc)://)?(\[[0-9a-fA-F:]+\]|[A-Za-z0-9._-]+):([0-9]{1,5})", s)
+    if not m or not 0 < int(m.group(3)) < 65536:
+        raise InputError(f"not a Dask scheduler address (expected tcp://HOST:PORT), got {s!r}", field="--scheduler")
+    if m.group(1) is None:
+        s = f"tcp://{s}"
+    if timeout_s is None:
+        try:
+            timeout_s = float(os.environ.get("PIGTWIN_SCHEDULER_TIMEOUT_S", SCHEDULER_CONNECT_TIMEOUT_S))
+        except ValueError:
+            timeout_s = SCHEDULER_CONNECT_TIMEOUT_S
+    try:
+        from distributed import Client
+    except ImportError:
+        raise InputError("--scheduler needs the 'distributed' package (pip install 'dask[distributed]')",
+                         field="--scheduler") from None
+    try:
+        return Client(s, timeout=timeout_s)
+    except Exception as e:  # noqa: BLE001 - OSError, TimeoutError, ValueError from the comm layer
+        raise InputError(f"cannot connect to the Dask scheduler {s} within {timeout_s:g} s "
+                         f"({type(e).__name__}: {' '.join(str(e).split())[:160]})", field="--scheduler") from None
+
+
 def _dask_call(fn_name, payload):
     return call(fn_name, payload)
 

@@ -116,6 +116,30 @@ def _check_dist(v, where, key):
         raise InputError("normal needs sigma >= 0", path=where, field=key)
 
 
+MAX_SPEED_MPS = 10.0
+
+
+def _dist_max(v):
+    """The largest value a numeric value / distribution can give (None when unbounded or not numeric)."""
+    if isinstance(v, bool):
+        return None
+    if isinstance(v, (int, float)):
+        return float(v)
+    if not is_dist(v):
+        return None
+    (kind,) = set(v) & DIST_KEYS
+    arg = v[kind]
+    hi = None
+    if kind in ("uniform", "loguniform", "int") and isinstance(arg, list) and len(arg) == 2:
+        hi = arg[1] if isinstance(arg[1], (int, float)) and not isinstance(arg[1], bool) else None
+    elif kind == "choice" and isinstance(arg, list):
+        vals = [_dist_max(x) for x in arg]
+        hi = None if any(x is None for x in vals) or not vals else max(vals)
+    if "clip" in v and isinstance(v["clip"], list) and len(v["clip"]) == 2 and isinstance(v["clip"][1], (int, float)):
+        hi = v["clip"][1] if hi is None else min(hi, v["clip"][1])
+    return None if hi is None else float(hi)
+
+
 def draw(v, rng, where="<family>", key="?"):
     """Resolve a value: distributions are drawn, mappings and lists resolved recursively."""
     if is_dist(v):
@@ -220,10 +244,9 @@ def load_family(id_or_path) -> Family:
             raise InputError(f"unknown family (library: {', '.join(family_ids())}; or give a .yaml path)", field=s)
     if not p.is_file():
         raise InputError("family file not found", path=p)
-    try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8"))
-    except (yaml.YAMLError, UnicodeDecodeError) as e:
-        raise InputError(f"not valid YAML ({' '.join(str(e).split())[:160]})", path=p) from None
+    from navcore.yamlio import read_yaml_file
+
+    data = read_yaml_file(p, "family file")
     fam = parse_family(data, source=p)
     if p.parent == FAMILIES and fam.name != p.stem:
         raise InputError(f"family '{fam.name}' does not match the file name '{p.stem}'", path=p, field="family")
@@ -342,7 +365,15 @@ def draw_drive(fam: Family, rseed: int, length_m: float) -> dict:
     where = fam.source
     d = fam.spec.get("drive") or {}
     rng = stream(rseed, "family.drive")
-    v0 = _num(d.get("speed_mps", 1.0), rng, where, "drive.speed_mps", gt=0)
+    sv = d.get("speed_mps", 1.0)
+    hi = _dist_max(sv)
+    if hi is not None and hi > MAX_SPEED_MPS:
+        raise InputError(f"can draw up to {hi:g} m/s, above the {MAX_SPEED_MPS:g} m/s the twin is validated for",
+                         path=where, field="drive.speed_mps")
+    v0 = _num(sv, rng, where, "drive.speed_mps", gt=0)
+    if v0 > MAX_SPEED_MPS:
+        raise InputError(f"drew {v0:g} m/s, above the {MAX_SPEED_MPS:g} m/s the twin is validated for (clip the "
+                         "distribution)", path=where, field="drive.speed_mps")
     frac = _num(d.get("speed_change_frac", 0.0), rng, where, "drive.speed_change_frac", ge=0)
     knots = int(_num(d.get("speed_knots", 1), rng, where, "drive.speed_knots", ge=1))
     prof = []

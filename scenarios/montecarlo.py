@@ -280,11 +280,12 @@ def _is_family_file(s: str) -> bool:
     p = Path(s)
     if p.suffix not in (".yaml", ".yml") or not p.is_file():
         return False
-    import yaml
+    from navcore.errors import InputError
+    from navcore.yamlio import read_yaml_file
 
     try:
-        d = yaml.safe_load(p.read_text(encoding="utf-8"))
-    except (yaml.YAMLError, UnicodeDecodeError):
+        d = read_yaml_file(p)
+    except InputError:
         return False
     return isinstance(d, dict) and "family" in d and "id" not in d
 
@@ -303,7 +304,7 @@ def run_montecarlo(scenario, runs: int, out, *, vary: str = "noise", seed: int |
         raise InputError(f"expected one of {', '.join(VARY)}, got {vary!r}", field="--vary")
     if runs < 1:
         raise InputError(f"must be >= 1, got {runs}", field="--runs")
-    out = Path(out)
+    out = Path(out).resolve()          # task payloads carry absolute paths (Dask workers have another cwd)
     fam = None
     s = str(scenario)
     if s in fm.family_ids() or _is_family_file(s):
@@ -358,7 +359,7 @@ def run_montecarlo(scenario, runs: int, out, *, vary: str = "noise", seed: int |
             continue
         todo.append((rid, {"out": str(out), "vary": vary, "seed": S, "index": i, "grid": grid,
                            "scenario": None if scen_path is None else str(scen_path),
-                           "family": None if fam is None else str(fam.source), "keep_logs": keep_logs,
+                           "family": None if fam is None else str(Path(fam.source).resolve()), "keep_logs": keep_logs,
                            "in_memory": in_memory}))
     if skipped:
         log(f"resuming: {skipped} of {runs} runs already complete (checksums verified)")

@@ -42,10 +42,32 @@ def run(args) -> int:
         raise InputError(f"must be >= 0, got {args.retries}", field="--retries")
     if args.seed is not None and args.seed < 0:
         raise InputError(f"must be >= 0, got {args.seed}", field="--seed")
-    if not args.timeout > 0:
+    if not (args.timeout > 0 and args.timeout < float("inf")):
         raise InputError(f"must be > 0, got {args.timeout}", field="--timeout")
+    from navcore.schema import check_out_dir
+    from scenarios.simulate_cli import check_seed
+
+    check_seed(args.seed)
+    if not 1 <= args.runs <= 1_000_000:
+        raise InputError(f"must be in 1..1000000, got {args.runs}", field="--runs")
+    check_out_dir(args.out)
+    scheduler = None
+    if args.scheduler is not None:
+        from scenarios.execution import connect_scheduler
+
+        scheduler = connect_scheduler(args.scheduler)
+    try:
+        return _run(args, scheduler)
+    finally:
+        if scheduler is not None:
+            scheduler.close()
+
+
+def _run(args, scheduler) -> int:
+    from scenarios.montecarlo import run_montecarlo, summary_table
+
     st = run_montecarlo(args.scenario, args.runs, args.out, vary=args.vary, seed=args.seed, workers=args.workers,
-                        scheduler=args.scheduler, timeout_s=args.timeout, retries=args.retries,
+                        scheduler=scheduler, timeout_s=args.timeout, retries=args.retries,
                         progress=(not args.no_progress) and sys.stderr.isatty(), keep_logs=args.keep_logs,
                         plots=not args.no_plots)
     print(summary_table(st))

@@ -53,8 +53,8 @@ def _is_family(ref: str) -> bool:
     p = Path(ref)
     if p.suffix in (".yaml", ".yml") and p.is_file():
         try:
-            import yaml
-            d = yaml.safe_load(p.read_text(encoding="utf-8"))
+            from navcore.yamlio import read_yaml_file
+            d = read_yaml_file(p)
         except Exception:
             return False
         return isinstance(d, dict) and "family" in d

@@ -8,7 +8,10 @@ Writes (all atomically; same scenario + seed -> byte-identical files):
     DIR/twin.json            run status (end / stuck / left_bore / max_time), counts, settings
     DIR/scenario.yaml        the fully resolved scenario
 and, if the sensors package provides ``sensors.logs.write_logs``, DIR/logs/*.
-Exit 0 when files were written (a stuck pig is a result, reported on stdout and in twin.json).
+Exit codes: 0 the run reached the end of the pipe (or --max-time / twin.max_time_s); 3 the files were
+written but the run did not complete: the pig got stuck (including "no progress" from t = 0 within
+twin.idle_timeout_s) or left the bore (numerical failure) -- reported in one line on stderr and in
+twin.json; 2 bad input (found before the physics runs).
 """
 from __future__ import annotations
 
@@ -94,17 +97,61 @@ def _write_logs(truth, sc, out, meta) -> bool:
     return True
 
 
+EXIT_INCOMPLETE = 3      # files written, but the pig got stuck or left the bore
+
+
+def check_seed(seed, field="--seed") -> None:
+    from navcore.errors import InputError
+
+    if seed is not None and not 0 <= seed < 2 ** 63:
+        raise InputError(f"must be an integer in [0, 2**63), got {seed}", field=field)
+
+
+def check_max_time(v, field="--max-time") -> None:
+    import math
+
+    from navcore.errors import InputError
+    from scenarios.spec import MAX_SIM_TIME_S
+
+    if v is not None and not (math.isfinite(v) and 0 < v <= MAX_SIM_TIME_S):
+        raise InputError(f"must be > 0 and <= {MAX_SIM_TIME_S:g} s, got {v}", field=field)
+
+
+def preflight(sc) -> None:
+    """Everything of scenario ``sc`` that can be checked without the physics: the pipeline, the
+    sensors and estimator sections (errors name the scenario file)."""
+    from navcore.errors import InputError, with_path
+    from scenarios.estimator_cfg import config_from_dict
+    from sensors.logs import check_config
+
+    try:
+        check_config(sc.sensors, float(sc.twin.sensor_rate_hz))
+    except InputError as e:
+        raise with_path(e, sc.source) from None
+    config_from_dict(sc.estimator, where=f"{sc.source}: estimator")
+
+
 def run(args) -> int:
     from dataclasses import replace
 
+    from navcore.schema import check_out_dir
     from scenarios.spec import resolve_scenario
 
+    check_seed(args.seed)
+    check_max_time(args.max_time)
+    check_out_dir(args.out)
     sc = resolve_scenario(args.scenario, seed=args.seed)
     if args.max_time is not None:
-        if not args.max_time > 0:
-            from navcore.errors import InputError
-
-            raise InputError(f"must be > 0, got {args.max_time}", field="--max-time")
         sc = replace(sc, twin=replace(sc.twin, max_time_s=float(args.max_time)))
-    simulate_scenario(sc, args.out, progress=(not args.no_progress) and sys.stderr.isatty())
+    preflight(sc)
+    from twin.run import open_pipeline
+
+    open_pipeline(sc.pipeline)          # unknown / unbuildable pipeline: before any file is written
+    summary = simulate_scenario(sc, args.out, progress=(not args.no_progress) and sys.stderr.isatty())
+    if summary["status"] in ("stuck", "left_bore"):
+        f = summary.get("failure") or {}
+        print(f"pigtwin: simulate: run did not complete: {summary['status']} at t={f.get('time_s', float('nan')):.1f} s, "
+              f"s={f.get('arclength_m', float('nan')):.1f} m: {f.get('detail', '')} (files written to {args.out}; "
+              f"exit {EXIT_INCOMPLETE})", file=sys.stderr)
+        return EXIT_INCOMPLETE
     return 0

@@ -38,6 +38,7 @@ from twin.config import DriveConfig, Stop, TwinConfig
 from twin.pig import PigConfig, load_pig, pig_from_dict, pig_to_dict
 
 LIBRARY = Path(__file__).resolve().parent / "library"
+MAX_SIM_TIME_S = 30.0 * 86400.0       # twin.max_time_s (simulated seconds)
 TOP_KEYS = ("id", "description", "pipeline", "pig", "drive", "twin", "seed", "sensors", "estimator")
 
 
@@ -127,9 +128,32 @@ def _parse_drive(d, where) -> DriveConfig:
                                   at_t_s=_num(st["at_t_s"], where, f"{key}[{i}].at_t_s") if "at_t_s" in st else None,
                                   duration_s=_num(st.get("duration_s", 5.0), where, f"{key}[{i}].duration_s", gt=0.0)))
             kw[k] = tuple(stops)
+        elif k in ("launch_accel_mps2", "decel_mps2", "gain_n_per_mps", "max_force_n"):
+            kw[k] = _num(v, where, key, gt=0.0)      # 0 would never start (or never stop) the pig
         else:
             kw[k] = _num(v, where, key, ge=0.0)
-    return replace(DriveConfig(), **kw)
+    cfg = replace(DriveConfig(), **kw)
+    if not any(sp > 0.0 for _, sp in cfg.profile):
+        raise InputError("every speed in the profile is 0: the pig would never move", path=where,
+                         field="drive.profile")
+    if cfg.pressure_noise_frac > 1.0:
+        raise InputError(f"must be <= 1, got {cfg.pressure_noise_frac:g}", path=where, field="drive.pressure_noise_frac")
+    return cfg
+
+
+def _check_idle(drive: DriveConfig, twin: TwinConfig, where) -> None:
+    """A run must be able to make progress within twin.idle_timeout_s (the twin's no-progress guard)."""
+    lim = twin.idle_timeout_s
+    if lim <= 0:
+        return
+    if drive.static_s >= lim:
+        raise InputError(f"{drive.static_s:g} s is not below twin.idle_timeout_s = {lim:g} s (the pig would be "
+                         "declared stuck in its static segment; raise twin.idle_timeout_s for a longer one)",
+                         path=where, field="drive.static_s")
+    for i, st in enumerate(drive.stops):
+        if st.duration_s >= lim:
+            raise InputError(f"{st.duration_s:g} s is not below twin.idle_timeout_s = {lim:g} s", path=where,
+                             field=f"drive.stops[{i}].duration_s")
 
 
 def _parse_twin(d, where) -> TwinConfig:
@@ -151,6 +175,12 @@ def _parse_twin(d, where) -> TwinConfig:
         raise InputError(f"must be in (0, 0.01] s, got {cfg.physics_dt_s}", path=where, field="twin.physics_dt_s")
     if not 100.0 <= cfg.sensor_rate_hz <= 1000.0:
         raise InputError(f"must be 100..1000 Hz, got {cfg.sensor_rate_hz}", path=where, field="twin.sensor_rate_hz")
+    if cfg.max_time_s > MAX_SIM_TIME_S:
+        raise InputError(f"must be <= {MAX_SIM_TIME_S:g} s, got {cfg.max_time_s:g}", path=where, field="twin.max_time_s")
+    if not cfg.stuck_timeout_s > 0:
+        raise InputError(f"must be > 0, got {cfg.stuck_timeout_s:g}", path=where, field="twin.stuck_timeout_s")
+    if not cfg.monitor_every_s > 0 or cfg.monitor_every_s > 1.0:
+        raise InputError(f"must be in (0, 1] s, got {cfg.monitor_every_s:g}", path=where, field="twin.monitor_every_s")
     if not cfg.truth_cutoff_hz < 0.45 / cfg.physics_dt_s:
         raise InputError(f"must be below 0.45 x the physics rate ({0.45 / cfg.physics_dt_s:.0f} Hz)",
                          path=where, field="twin.truth_cutoff_hz")
@@ -177,25 +207,53 @@ def parse_scenario(data, source="<memory>") -> Scenario:
         if not isinstance(d[k], str) or not d[k]:
             raise InputError("expected a non-empty string", path=source, field=k)
     seed = _num(d.get("seed", 0), source, "seed", ge=0, integer=True)
-    pipeline = d["pipeline"]
-    if pipeline.endswith((".yaml", ".yml")) and not Path(pipeline).is_absolute() and source != "<memory>":
-        pipeline = str((Path(source).resolve().parent / pipeline).resolve())
+    if seed >= 2 ** 63:
+        raise InputError(f"must be < 2**63, got {seed}", path=source, field="seed")
+    desc = d.get("description", "")
+    if desc is not None and not isinstance(desc, str):
+        raise InputError(f"expected text, got {type(desc).__name__}", path=source, field="description")
+    pipeline = _check_pipeline_ref(d["pipeline"], source)
+    drive = _parse_drive(_mapping(d.get("drive"), source, "drive"), source)
+    twin = _parse_twin(_mapping(d.get("twin"), source, "twin"), source)
+    _check_idle(drive, twin, source)
     return Scenario(id=d["id"], pipeline=pipeline, pig=_parse_pig(d.get("pig", "default"), source),
-                    drive=_parse_drive(_mapping(d.get("drive"), source, "drive"), source),
-                    twin=_parse_twin(_mapping(d.get("twin"), source, "twin"), source), seed=int(seed),
-                    description=str(d.get("description", "") or ""),
+                    drive=drive, twin=twin, seed=int(seed), description=desc or "",
                     sensors=dict(_mapping(d.get("sensors"), source, "sensors")),
                     estimator=dict(_mapping(d.get("estimator"), source, "estimator")), source=str(source))
+
+
+_NAME_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789._-")
+
+
+def _check_pipeline_ref(pipeline: str, source) -> str:
+    """A reference pipeline name (letters, digits, '.', '_', '-'), a built pipeline folder (with
+    pipeline.json) or a spec .yaml path (relative to the scenario file)."""
+    if "\x00" in pipeline:
+        raise InputError("NUL character in the pipeline reference", path=source, field="pipeline")
+    if pipeline.endswith((".yaml", ".yml")):
+        if not Path(pipeline).is_absolute() and source != "<memory>":
+            pipeline = str((Path(source).resolve().parent / pipeline).resolve())
+        return pipeline
+    if set(pipeline) <= _NAME_CHARS and pipeline not in (".", "..") and not pipeline.startswith("."):
+        return pipeline                     # a reference name (checked against pipelines/ when opened)
+    p = Path(pipeline)
+    if (p / "pipeline.json").is_file():
+        return pipeline
+    if not p.is_absolute() and source != "<memory>":
+        p = (Path(source).resolve().parent / p).resolve()
+    if not (p / "pipeline.json").is_file():
+        raise InputError("not a reference pipeline name (letters, digits, '.', '_', '-'), a built pipeline "
+                         "folder (with pipeline.json) or a spec .yaml file", path=source, field="pipeline")
+    return str(p)
 
 
 def load_scenario(path) -> Scenario:
     path = Path(path)
     if not path.is_file():
         raise InputError("scenario file not found", path=path)
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (yaml.YAMLError, UnicodeDecodeError) as e:
-        raise InputError(f"not valid YAML ({' '.join(str(e).split())[:160]})", path=path) from None
+    from navcore.yamlio import read_yaml_file
+
+    data = read_yaml_file(path, "scenario file")
     return parse_scenario(data, source=path)
 
 

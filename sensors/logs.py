@@ -103,6 +103,40 @@ def imu_model_from_cfg(c, rate_hz: float):
     return dataclasses.replace(model, rate_hz=rate_hz)
 
 
+def check_config(cfg: dict | None, rate_hz: float) -> None:
+    """Validate a scenario's ``sensors:`` section without a truth (raises InputError): the same key
+    and value checks ``simulate_logs`` makes, so a bad section is found before the physics runs."""
+    import math
+
+    if cfg is not None and not isinstance(cfg, dict):
+        raise InputError(f"expected a mapping, got {type(cfg).__name__}", field="sensors")
+    cfg = dict(cfg or {})
+    for k in cfg:
+        if k not in CFG_KEYS:
+            raise InputError(f"unknown key (expected one of: {', '.join(CFG_KEYS)})", field=f"sensors.{k}")
+    model = imu_model_from_cfg(cfg.get("imu"), rate_hz)
+    odo = _dataclass_from(OdometerModel, cfg.get("odometer"), "sensors.odometer")
+    pen = _dataclass_from(PendulumModel, cfg.get("pendulum"), "sensors.pendulum")
+    if cfg.get("markers") is not None:
+        _dataclass_from(MarkerModel, cfg.get("markers"), "sensors.markers")
+    raw_opt = cfg.get("raw_adc", "auto")
+    if raw_opt not in ("auto", True, False) or isinstance(raw_opt, (int, float)) and not isinstance(raw_opt, bool):
+        raise InputError(f"expected auto, true or false, got {raw_opt!r}", field="sensors.raw_adc")
+    if raw_opt is True and model.analog is None:
+        raise InputError(f"raw ADC logs need an IMU preset with an analog front end, '{model.name}' has none",
+                         field="sensors.raw_adc")
+    st = cfg.get("static_s")
+    if st is not None and (isinstance(st, bool) or not isinstance(st, (int, float)) or not math.isfinite(st)
+                           or st < 0):
+        raise InputError(f"expected a non-negative number of seconds, got {st!r}", field="sensors.static_s")
+    for name, m in (("odometer", odo), ("pendulum", pen)):
+        r = getattr(m, "rate_hz", None)
+        if r is not None:
+            if isinstance(r, bool) or not isinstance(r, (int, float)) or not r > 0:
+                raise InputError(f"expected a positive rate, got {r!r}", field=f"sensors.{name}.rate_hz")
+            _stride(rate_hz, r, f"sensors.{name}.rate_hz")
+
+
 def detect_static_samples(truth, speed_tol=1e-3, rate_tol=1e-4) -> int:
     """Number of samples at the start with the pig at rest (speed and body rate below tolerance)."""
     v = np.sqrt(sum(np.asarray(truth[f"vel_{a}_mps"]) ** 2 for a in "enu"))

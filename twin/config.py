@@ -18,6 +18,8 @@ class TwinConfig:
     stuck_timeout_s: float = 5.0           # commanded > 0 but speed < stuck_speed for this long -> stuck
     stuck_speed_mps: float = 0.01
     max_time_s: float = 0.0                # 0 = no limit (the run ends at the pipe end, stuck or failure)
+    idle_timeout_s: float = 600.0          # no 0.1 m of forward progress for this long, from t = 0 (static
+    #                                        segment, stops and zero commanded speed included) -> stuck; 0 = off
     window_behind_m: float = 5.0           # pipe sections loaded around the pig (sliding window)
     window_ahead_m: float = 15.0
     monitor_every_s: float = 0.05          # arclength tracking / failure checks

@@ -127,10 +127,9 @@ def load_pig(name_or_path, overrides: dict | None = None) -> PigConfig:
     if not p.exists():
         known = sorted(x.stem for x in PIGS_DIR.glob("*.yaml"))
         raise InputError(f"no pig config '{name_or_path}' (known: {', '.join(known)})", field="pig")
-    try:
-        d = yaml.safe_load(p.read_text()) or {}
-    except yaml.YAMLError as e:
-        raise InputError(f"not valid YAML ({str(e).splitlines()[0]})", path=p) from None
+    from navcore.yamlio import read_yaml_file
+
+    d = read_yaml_file(p, "pig config") or {}
     if not isinstance(d, dict):
         raise InputError("expected a mapping", path=p)
     cfg = pig_from_dict(d, PigConfig(name=p.stem), where=str(p))

@@ -77,6 +77,14 @@ from navcore.errors import InputError
 
 GENERATOR_VERSION = "pigtwin.pipeline/2"
 
+# input limits (README "Input limits"): what the mesh build and the twin handle in bounded time/memory
+MAX_LENGTH_M = 100_000.0          # 100 km of pipe (10 km builds in ~2.5 s, 28 MB of assets)
+MAX_SEGMENTS = 10_000
+MIN_INNER_DIAMETER_M = 0.02
+MAX_INNER_DIAMETER_M = 3.0
+MAX_WELDS = 1_000_000
+MAX_RINGS = 2_000_000             # length / mesh.max_spacing_m on straights
+
 DIRECTIONS = {"left": 0.0, "up": 0.5 * math.pi, "right": math.pi, "down": -0.5 * math.pi}
 
 
@@ -281,7 +289,7 @@ def parse_spec(data, source="<memory>", spec_sha256="") -> PipelineSpec:
     top = _Reader(source, data, "", _TOP_KEYS)
     name = top.string("name")
     description = top.string("description", "")
-    id_m = top.num("inner_diameter_m", gt=0.0)
+    id_m = top.num("inner_diameter_m", ge=MIN_INNER_DIAMETER_M, le=MAX_INNER_DIAMETER_M)
     wall_mu = top.num("wall_friction", 1.0, ge=0.0)
 
     lr = top.sub("launch", _LAUNCH_KEYS)
@@ -293,8 +301,18 @@ def parse_spec(data, source="<memory>", spec_sha256="") -> PipelineSpec:
     items = top.seq("segments")
     if not items:
         raise top.err("segments", "need at least one segment")
-    segs = tuple(_parse_segment(source, it, i, id_m) for i, it in enumerate(items))
-    length = float(sum(s.length_m for s in segs))
+    if len(items) > MAX_SEGMENTS:
+        raise top.err("segments", f"{len(items)} segments, more than the limit of {MAX_SEGMENTS}")
+    segs = []
+    length = 0.0
+    for i, it in enumerate(items):
+        sg = _parse_segment(source, it, i, id_m)
+        length += sg.length_m
+        if length > MAX_LENGTH_M:
+            raise InputError(f"the pipeline reaches {length:g} m here, more than the limit of {MAX_LENGTH_M:g} m",
+                             path=source, field=f"segments[{i}]")
+        segs.append(sg)
+    segs = tuple(segs)
 
     welds = None
     wr = top.sub("welds", _WELD_KEYS, None)
@@ -304,6 +322,8 @@ def parse_spec(data, source="<memory>", spec_sha256="") -> PipelineSpec:
         offset = wr.num("offset_m", spacing, ge=0.0)
         width = wr.num("width_m", 0.02, gt=0.0, le=1.0)
         wr.done()
+        if length / spacing > MAX_WELDS:
+            raise wr.err("spacing_m", f"{length / spacing:.3g} welds over {length:g} m, more than the limit of {MAX_WELDS}")
         welds = Welds(spacing, bead, offset, width)
 
     zones = []
@@ -328,6 +348,14 @@ def parse_spec(data, source="<memory>", spec_sha256="") -> PipelineSpec:
                           mr.integer("max_links", mesh.max_links, ge=1))
         if mesh.max_links > 127:
             raise mr.err("max_links", f"pybullet handles at most 127 links per multibody, got {mesh.max_links}")
+        if mesh.ring_vertices > 256:
+            raise mr.err("ring_vertices", f"must be <= 256, got {mesh.ring_vertices}")
+        if length / mesh.max_spacing_m > MAX_RINGS:
+            raise mr.err("max_spacing_m", f"{length / mesh.max_spacing_m:.3g} rings, more than the limit of {MAX_RINGS}")
+        if mesh.chord_tol_m < 1e-5:
+            raise mr.err("chord_tol_m", f"must be >= 1e-05 m, got {mesh.chord_tol_m:g}")
+        if mesh.chunk_m < 1.0:
+            raise mr.err("chunk_m", f"must be >= 1 m, got {mesh.chunk_m:g}")
         if mesh.ring_vertices % 4:
             raise mr.err("ring_vertices", f"must be a multiple of 4, got {mesh.ring_vertices}")
         mr.done()
@@ -343,14 +371,12 @@ def load_spec(path) -> PipelineSpec:
     path = Path(path)
     if not path.is_file():
         raise InputError("spec file not found", path=path)
+    from navcore.yamlio import MAX_YAML_BYTES, load_yaml
+
+    if path.stat().st_size > MAX_YAML_BYTES:
+        raise InputError("spec file larger than 4 MiB", path=path)
     raw = path.read_bytes()
-    try:
-        data = yaml.safe_load(raw.decode("utf-8"))
-    except (yaml.YAMLError, UnicodeDecodeError) as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-        what = getattr(e, "problem", None) or str(e).splitlines()[0]
-        raise InputError(f"not valid YAML{where}: {what}", path=path) from None
+    data = load_yaml(raw, source=path)
     return parse_spec(data, source=path, spec_sha256=hashlib.sha256(raw).hexdigest())
 
 

@@ -11,8 +11,13 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
+    from navcore.schema import check_out_dir
+
+    from .pipeline import load_spec
     from .pipeline_mesh import build_pipeline
 
+    load_spec(args.spec)                 # a bad spec is refused before the folder is touched
+    check_out_dir(args.out)
     m = build_pipeline(args.spec, args.out)
     print(f"{m['name']}: {m['length_m']:.3f} m, {m['n_bends']} bends, {m['n_welds']} welds, "
           f"{m['n_friction_zones']} friction zones, {len(m['sections'])} sections, "

@@ -325,7 +325,8 @@ def pipeline_assets(name: str) -> Path:
     """
     folder = REPO_PIPELINES / name
     spec_path = folder / "spec.yaml"
-    if not spec_path.is_file():
+    bad = not name or name.startswith(".") or any(c in name for c in "/\\\x00") or ":" in name
+    if bad or not spec_path.is_file():
         known = sorted(q.parent.name for q in REPO_PIPELINES.glob("*/spec.yaml"))
         raise InputError(f"unknown reference pipeline (known: {', '.join(known)})", field=name)
     sha = hashlib.sha256(spec_path.read_bytes()).hexdigest()

@@ -232,6 +232,8 @@ class Twin:
         stall_t0 = None
         s_best, t_best = s, 0.0                  # no-progress guard (a pig that oscillates without advancing)
         no_progress_s = max(4.0 * cfg.stuck_timeout_s, 20.0)
+        s_idle, t_idle = s, 0.0                  # no-progress guard from t = 0 (whatever is commanded)
+        idle_s = cfg.idle_timeout_s
         stuck_latch = drv.creep
         joints = [0, 1, 2, 3]
         tq_joints = [0, 1, 2, 3]
@@ -369,6 +371,15 @@ class Twin:
                 else:
                     low_count = 0
                     stall_t0 = None
+                if s > s_idle + 0.1:
+                    s_idle, t_idle = s, tnow
+                elif idle_s > 0.0 and tnow - t_idle > idle_s:
+                    status = "stuck"
+                    events.append({"time_s": t_idle, "event": "stuck", "arclength_m": s_idle, "value": tnow - t_idle,
+                                   "detail": f"no progress: less than 0.1 m in {idle_s:g} s since t={t_idle:.1f} s "
+                                             f"(commanded speed {v_cmd:.3g} m/s; twin.idle_timeout_s); "
+                                             + self._stuck_cause(s_idle, force)})
+                    break
                 if s > s_best + 0.1 or v_cmd <= 0.0 or tnow <= drv.static_s:
                     s_best, t_best = max(s, s_best), tnow
                 elif tnow - t_best > no_progress_s:
