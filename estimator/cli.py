@@ -4,6 +4,10 @@ LOGS is a log folder (or run folder with logs/), a raw ADC log folder, or a KF-G
 file. Writes DIR/solution.parquet, DIR/bends.parquet, DIR/curvature.csv, DIR/centreline.geojson,
 DIR/centreline.kml, DIR/centreline.csv and DIR/estimate.json (what was read, initialised, warned).
 Heavy imports (numba kernels, the filter) happen only inside ``run``.
+
+Exit codes: 0 done (estimator health ``ok``, or ``suspect`` with one warning line on stderr);
+4 (``estimator.health.EXIT_HEALTH_FAILED``) every output was written but the aided filter's health
+verdict is ``failed`` (one line on stderr, reasons in ``estimate.json["health"]``); 2 bad input.
 """
 from __future__ import annotations
 
@@ -76,9 +80,9 @@ def run(args) -> int:
             raise InputError(f"must be a non-negative number, got {v}", field=f"--{name.replace('_', '-')}")
     if args.rate_hz is not None and args.rate_hz <= 0:
         raise InputError("must be positive", field="--rate-hz")
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise InputError("exists and is not a folder", path=out, field="--out")
+    from navcore.schema import check_out_dir
+
+    out = check_out_dir(args.out)
     noise = _noise(args.noise)
     logs = load_logs(args.logs, calibration=args.calibration,
                      max_gap_s=DEFAULT_MAX_GAP_S if args.max_gap_s is None else args.max_gap_s,
@@ -86,6 +90,9 @@ def run(args) -> int:
     for w in logs.warnings:
         _warn(w)
     init = initialize(logs, static_s=args.static_s, initial_csv=args.initial)
+    for n in init.notes:
+        if n.startswith("WARNING: "):
+            _warn(n[len("WARNING: "):])
     t, dth, dv = imu_arrays(logs)
     k0 = init.start_index
     if len(t) - k0 < 3:
@@ -93,6 +100,8 @@ def run(args) -> int:
     info = {"source": str(logs.source), "format": logs.format, "imu_samples": int(len(t)),
             "imu_rate_hz": float(logs.imu_rate_hz), "warnings": list(logs.warnings), "init_notes": list(init.notes),
             "static_end_index": init.static_end_index, "start_index": k0,
+            "static_segment": {"source": getattr(init, "static_source", ""), "duration_s": getattr(init, "static_s", None),
+                               "detected_s": getattr(init, "detected_static_s", None)},
             "gyro_bias_radps": init.gyro_bias.tolist(), "accel_bias_mps2": init.accel_bias.tolist(),
             "initial_state": {"time_s": init.state.time_s, "lat_rad": init.state.lat_rad,
                               "lon_rad": init.state.lon_rad, "height_m": init.state.height_m,
@@ -121,6 +130,9 @@ def run(args) -> int:
         table = sol.table
         info["mode"] = f"aided {args.filter}{' + smoother' if args.smooth else ''}"
         info["notes"] = [str(n) for n in getattr(sol, "notes", [])]
+        from .health import health_report
+
+        info["health"] = health_report(sol)
     _check_finite(table, "solution")
     prof = curvature_profile(table)
     bends = detect_bends(table, profile=prof)
@@ -151,4 +163,14 @@ def run(args) -> int:
     write_json_atomic(out / "estimate.json", info)
     print(f"pigtwin estimate: {logs.format} log, {len(t)} IMU samples, {info['mode']}: "
           f"{info['length_m']:.1f} m, {info['bends_found']} bends -> {out} ({info['runtime_s']:.1f} s)")
+    h = info.get("health")
+    if h is not None and h["verdict"] != "ok":
+        from .health import EXIT_HEALTH_FAILED, one_line
+
+        if h["verdict"] == "suspect":
+            _warn(one_line(h) + f" (see {out / 'estimate.json'})")
+        else:
+            print(f"pigtwin: estimate: {one_line(h)} (outputs written to {out}; exit {EXIT_HEALTH_FAILED})",
+                  file=sys.stderr)
+            return EXIT_HEALTH_FAILED
     return 0

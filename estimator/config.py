@@ -143,9 +143,13 @@ class NoiseModel:
                 raise InputError(f"unknown noise parameter (expected one of: {', '.join(sorted(known))})",
                                  path=path, field=k)
             try:
+                if isinstance(v, bool):           # YAML true/false is not 1.0 / 0.0
+                    raise TypeError
                 out[k] = float(v)
-            except (TypeError, ValueError):
+            except (TypeError, ValueError, OverflowError):
                 raise InputError(f"expected a number, got {v!r}", path=path, field=k) from None
+            if math.isnan(out[k]):
+                raise InputError("expected a number, got NaN", path=path, field=k)
         try:
             return cls(**out)
         except ValueError as e:

@@ -27,6 +27,7 @@ __all__ = ["InitResult", "detect_static", "level", "initialize", "read_initial_c
 INITIAL_CSV_FIELDS = ("time_s", "lat_deg", "lon_deg", "height_m", "vel_e", "vel_n", "vel_u",
                       "roll_deg", "pitch_deg", "heading_deg")
 MIN_STATIC_S = 1.0
+MAX_INITIAL_SPEED_MPS = 50.0      # --initial: faster than any pig (and than the 10 m/s the twin simulates)
 LEVEL_MARGIN_S = 0.5
 
 
@@ -38,6 +39,9 @@ class InitResult:
     static_end_index: int          # samples [0, static_end_index) are static (0: none)
     notes: tuple[str, ...] = field(default=())
     start_index: int = 0           # IMU row of ``state.time_s``
+    static_source: str = ""        # 'option' | 'metadata' | 'detected' | 'off'
+    static_s: float = 0.0          # length of the static segment used [s] (0: none)
+    detected_static_s: float | None = None   # what the detector finds (also when the length was given)
 
 
 def _moving_average(x, n):
@@ -57,7 +61,14 @@ def detect_static(time_s, gyro, accel, odo_time=None, odo_distance=None, *, ref_
     The first ``ref_s`` seconds give the reference mean and noise; the log is static while the
     ``window_s`` moving averages of accelerometer and gyro stay within 6 sigma of the reference
     mean (at least ``accel_floor`` m/s^2, ``gyro_floor`` rad/s), and, if an odometer is given, until
-    it has moved 2 mm. The end is pulled back by one window so the onset of motion is excluded.
+    it has moved 2 mm.
+
+    The onset of motion is then located without averaging it in: from the first window that crosses
+    the threshold, the search walks back while the window average still differs from the reference
+    by more than 3 sigma of a window mean (for a noise-free log: by anything above round-off), which
+    finds the first window that touches the motion; the onset is that window's last sample. On a
+    noisy log the end is pulled back by one more window (a slow onset hides in the noise). A
+    noise-free log that rests for exactly T s gives T s.
     """
     t = np.asarray(time_s, float)
     g = np.asarray(gyro, float)
@@ -79,16 +90,35 @@ def detect_static(time_s, gyro, accel, odo_time=None, odo_distance=None, *, ref_
     mg = _moving_average(g, win)
     dev = np.maximum(np.max(np.abs(ma - ref_a) / thr_a, axis=1), np.max(np.abs(mg - ref_g) / thr_g, axis=1))
     moving = dev > 1.0
-    end = int(np.argmax(moving)) if moving.any() else n
-    # walk back to where the departure began (a smooth start crosses the threshold late)
-    while end > 0 and end < n and dev[end - 1] > 1.0 / 6.0:
-        end -= 1
+    odo_k = n
     if odo_time is not None and odo_distance is not None and len(odo_time) > 1:
         od = np.asarray(odo_distance, float) - float(odo_distance[0])
         mv = np.flatnonzero(np.abs(od) > 0.002)
         if len(mv):
-            end = min(end, int(np.searchsorted(t, float(odo_time[mv[0]]))))
-    return max(0, end - win)
+            odo_k = int(np.searchsorted(t, float(odo_time[mv[0]])))
+    if not moving.any():
+        return odo_k
+    c = int(np.argmax(moving))
+    # noise of a window mean (round-off level for a noise-free log)
+    eps_a = 1e-9 * (1.0 + np.abs(ref_a))
+    eps_g = 1e-12 * (1.0 + np.abs(ref_g))
+    noisy = bool(np.max(sd_a / eps_a) > 1e3 or np.max(sd_g / eps_g) > 1e3)
+    zw = np.maximum(np.max(np.abs(ma - ref_a) / (3.0 * sd_a / math.sqrt(win) + eps_a), axis=1),
+                    np.max(np.abs(mg - ref_g) / (3.0 * sd_g / math.sqrt(win) + eps_g), axis=1))
+    k = c
+    while k > 0 and zw[k - 1] > 1.0:
+        k -= 1
+    pad = win // 2
+    onset = k + (win - 1 - pad)        # the first sample of motion in the first window touching it
+    if noisy:
+        # a slow onset stays below the noise for a while: extrapolate the deviation back to zero as if
+        # it grew quadratically from the onset (earlier than the truth for a linear or faster rise)
+        r = math.sqrt(max(float(zw[c]), 1.0))
+        extra = (c - k) / (r - 1.0) if r > 1.2 else 5.0 * (c - k)
+        onset -= win + int(min(extra, 2.0 / dt))
+    if k == 0:                         # moving from the reference on: no static segment
+        return 0
+    return int(min(max(0, onset), c + win, odo_k))
 
 
 def level(mean_specific_force) -> tuple[float, float]:
@@ -102,11 +132,22 @@ def read_initial_csv(path) -> dict:
     p = Path(path)
     if not p.exists():
         raise InputError("initial-state file not found", path=p)
+    if not p.is_file():
+        raise InputError("initial-state file is not a regular file", path=p)
     try:
-        text = p.read_text()
+        with open(p, "rb") as fh:
+            raw = fh.read(1 << 20)
+        text = raw.decode("utf-8")
     except UnicodeDecodeError:
         raise InputError("not a text CSV file", path=p) from None
-    rows = [r for r in csv.reader(_io.StringIO(text)) if r and any(c.strip() for c in r)]
+    except OSError as e:
+        raise InputError(f"cannot read ({e.strerror})", path=p) from None
+    if "\x00" in text:
+        raise InputError("not a text CSV file (NUL byte)", path=p)
+    try:
+        rows = [r for r in csv.reader(_io.StringIO(text)) if r and any(c.strip() for c in r)]
+    except csv.Error as e:
+        raise InputError(f"not a valid CSV file ({e})", path=p) from None
     if not rows:
         raise InputError(f"empty; expected a header {', '.join(INITIAL_CSV_FIELDS)} and one row", path=p)
     header = [h.strip() for h in rows[0]]
@@ -129,6 +170,15 @@ def read_initial_csv(path) -> dict:
         raise InputError(f"latitude {vals['lat_deg']} outside [-90, 90]", path=p, field="lat_deg", row=1)
     if not -90.0 <= vals["pitch_deg"] <= 90.0:
         raise InputError(f"pitch {vals['pitch_deg']} outside [-90, 90]", path=p, field="pitch_deg", row=1)
+    speed = math.sqrt(vals["vel_e"] ** 2 + vals["vel_n"] ** 2 + vals["vel_u"] ** 2)
+    if speed > MAX_INITIAL_SPEED_MPS:
+        raise InputError(f"initial speed {speed:g} m/s above {MAX_INITIAL_SPEED_MPS:g} m/s (a pipeline pig; "
+                         "velocities are in m/s)", path=p, field="vel_e" if abs(vals["vel_e"]) >= speed / 2 else
+                         "vel_n" if abs(vals["vel_n"]) >= speed / 2 else "vel_u", row=1)
+    if not -1.0e4 <= vals["height_m"] <= 1.0e5:
+        raise InputError(f"height {vals['height_m']} m outside [-10 km, 100 km]", path=p, field="height_m", row=1)
+    if not -360.0 <= vals["lon_deg"] <= 360.0:
+        raise InputError(f"longitude {vals['lon_deg']} outside [-360, 360]", path=p, field="lon_deg", row=1)
     return {
         "time_s": vals["time_s"], "lat_rad": math.radians(vals["lat_deg"]), "lon_rad": math.radians(vals["lon_deg"]),
         "height_m": vals["height_m"], "vel_n": np.array([vals["vel_e"], vals["vel_n"], vals["vel_u"]]),
@@ -161,23 +211,41 @@ def initialize(logs, static_s=None, initial_csv=None) -> InitResult:
 
     t, gyro, accel = _rates(logs)
     notes: list[str] = []
-    # ---- static segment
+    # ---- static segment: --static-s wins, then the metadata, else detected
+    source = "option" if static_s is not None else ""
     if static_s is None:
         static_s = meta_value(logs.meta, "static", "s")
+        source = "metadata" if static_s is not None else ""
     if static_s is None and isinstance(logs.meta.get("static_segment"), dict):
         seg = logs.meta["static_segment"]
         if seg.get("duration_s") is not None:
             static_s = float(seg["duration_s"])
         elif seg.get("samples") is not None:
             static_s = float(t[min(int(seg["samples"]), len(t) - 1)] - t[0])
+        source = "metadata" if static_s is not None else ""
+    odo = logs.odometer
+    i_det = detect_static(t, gyro, accel, None if odo is None else odo["time_s"],
+                          None if odo is None else odo["odo_distance_m"])
+    det_s = float(t[i_det - 1] - t[0]) if i_det > 0 else 0.0
+    span = float(t[-1] - t[0])
     if static_s is not None:
-        i_end = int(np.searchsorted(t, t[0] + float(static_s), side="right"))
-        notes.append(f"static segment {float(static_s):.2f} s given (option or metadata)")
+        static_s = float(static_s)
+        if static_s > span:
+            where = {"option": dict(field="--static-s"),
+                     "metadata": dict(path=Path(str(logs.source)) / "meta.json", field="static_s")}[source]
+            raise InputError(f"static segment of {static_s:g} s is longer than the IMU log ({span:.3f} s)", **where)
+        i_end = int(np.searchsorted(t, t[0] + static_s, side="right"))
+        notes.append(f"static segment {static_s:.2f} s given ({'--static-s' if source == 'option' else 'metadata'}); "
+                     f"the detector finds {det_s:.2f} s")
+        if static_s > det_s + 1.0 and static_s > 0:
+            notes.append(f"WARNING: the IMU or odometer moves at t={t[min(i_det, len(t) - 1)] - t[0]:.2f} s, inside the "
+                         f"given static segment of {static_s:.2f} s: levelling and gyro bias include motion")
     else:
-        odo = logs.odometer
-        i_end = detect_static(t, gyro, accel, None if odo is None else odo["time_s"],
-                              None if odo is None else odo["odo_distance_m"])
-        notes.append(f"static segment detected: {t[min(i_end, len(t) - 1)] - t[0]:.2f} s ({i_end} samples)")
+        source = "detected"
+        i_end = i_det
+        notes.append(f"static segment detected: {det_s:.2f} s ({i_end} samples; onset of motion excluded)")
+    if static_s is not None and static_s == 0:
+        source = "off"
     have_static = i_end > 0 and (t[min(i_end, len(t)) - 1] - t[0]) >= MIN_STATIC_S
     # levelling and gyro bias use the static segment minus its last LEVEL_MARGIN_S (creep before the
     # launch would tilt the levelling: 1e-8 rad of tilt is already ~1 cm of Schuler error after 500 s)
@@ -198,7 +266,8 @@ def initialize(logs, static_s=None, initial_csv=None) -> InitResult:
                              path=initial_csv, field="time_s", row=1)
         state = NavState.from_euler(float(t[k]), ini["lat_rad"], ini["lon_rad"], ini["height_m"], ini["vel_n"],
                                     ini["roll_rad"], ini["pitch_rad"], ini["heading_rad"])
-        notes.append(f"initial state from {initial_csv}")
+        notes.append(f"initial state from {initial_csv}: position, velocity and attitude (no levelling, "
+                     "no launcher azimuth)")
         start = k
     else:
         lat, lon, h, az = launch_from_meta(logs.meta)
@@ -236,5 +305,14 @@ def initialize(logs, static_s=None, initial_csv=None) -> InitResult:
                                                                       for b in gyro_bias) + " deg/h")
     else:
         gyro_bias = np.zeros(3)
+    if initial_csv is not None:
+        if have_static:
+            notes.append(f"with --initial: gyro bias from the static segment 0 .. {t[i_end - 1] - t[0]:.2f} s "
+                         f"({source}) applied; accelerometer bias 0 (estimated by the filter); "
+                         "--static-s 0 applies no bias")
+        else:
+            notes.append("with --initial: no static segment, gyro and accelerometer biases 0")
+    st_used = float(t[i_end - 1] - t[0]) if have_static else 0.0
     return InitResult(state, np.asarray(gyro_bias, float), np.zeros(3), int(i_end if have_static else 0),
-                      tuple(notes), int(start))
+                      tuple(notes), int(start), "off" if source == "off" else (source if have_static else "none"),
+                      st_used, det_s)

@@ -125,19 +125,51 @@ def meta_value(meta: dict, name: str, unit: str = "rad", default=None):
         names.append(name[len("launch_"):])
     if name == "launcher_azimuth":
         names += ["launch_azimuth", "azimuth", "launch_heading", "heading"]
+    where = meta.get("meta_source") if isinstance(meta.get("meta_source"), str) else "meta.json"
+
+    def num(d, key, prefix):
+        v = d[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
+            raise InputError(f"expected a finite number, got {json.dumps(v)[:40]}", path=where,
+                             field=f"{prefix}{key}")
+        return float(v)
+
     for d in candidates:
+        prefix = "" if d is meta else "launch."
         for nm in names:
             if unit == "rad":
                 if f"{nm}_rad" in d:
-                    return float(d[f"{nm}_rad"])
+                    return num(d, f"{nm}_rad", prefix)
                 if f"{nm}_deg" in d:
-                    return math.radians(float(d[f"{nm}_deg"]))
+                    return math.radians(num(d, f"{nm}_deg", prefix))
             else:
                 if f"{nm}_{unit}" in d:
-                    return float(d[f"{nm}_{unit}"])
+                    return num(d, f"{nm}_{unit}", prefix)
                 if nm in d and not isinstance(d[nm], (dict, list)):
-                    return float(d[nm])
+                    return num(d, nm, prefix)
     return default
+
+
+def check_meta(meta: dict) -> None:
+    """Every metadata value the estimator reads is a finite number (InputError naming the key):
+    checked when the logs are loaded, before any work."""
+    launch_from_meta(meta)
+    meta_value(meta, "static", "s")
+    meta_value(meta, "launch_chainage", "m")
+    where = meta.get("meta_source") if isinstance(meta.get("meta_source"), str) else "meta.json"
+    seg = meta.get("static_segment")
+    if seg is not None:
+        if not isinstance(seg, dict):
+            raise InputError("expected an object", path=where, field="static_segment")
+        for k in ("duration_s", "samples"):
+            v = seg.get(k)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0):
+                raise InputError(f"expected a non-negative number, got {json.dumps(v)[:40]}", path=where,
+                                 field=f"static_segment.{k}")
+    la = meta.get("odometer_lever_arm_m")
+    if la is not None and not (isinstance(la, list) and len(la) == 3 and all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in la)):
+        raise InputError("expected three finite numbers [x, y, z]", path=where, field="odometer_lever_arm_m")
 
 
 def launch_from_meta(meta: dict):
@@ -326,7 +358,10 @@ def _load_raw(folder: Path, max_gap_s: float, calibration=None, static_s=None) -
     if not isinstance(chans, dict):
         raise InputError("expected an object 'channels' mapping quantity -> {channel, scale, zero}",
                          path=cal_path, field="channels")
-    bits = int(cal.get("bits", 12))
+    bits = cal.get("bits", 12)
+    if isinstance(bits, bool) or not isinstance(bits, int) or not 1 <= bits <= 32:
+        raise InputError(f"expected an integer number of bits 1..32, got {json.dumps(bits)[:40]}", path=cal_path,
+                         field="bits")
     full = 2 ** bits
     t = np.asarray(raw["time_s"], float)
     conv: dict[str, np.ndarray] = {}
@@ -364,10 +399,18 @@ def _load_raw(folder: Path, max_gap_s: float, calibration=None, static_s=None) -
                              field=f"ch{ch}", row=i)
     # the static segment for E(D_0): from the calibration/meta, else detected on the counts
     st = static_s if static_s is not None else cal.get("static_s", meta.get("static_s"))
+    src_st = cal_path if static_s is None and "static_s" in cal else meta_path
+    if st is not None and (isinstance(st, bool) or not isinstance(st, (int, float)) or not math.isfinite(st) or st < 0):
+        raise InputError(f"expected a non-negative number of seconds, got {json.dumps(st)[:40]}", path=src_st,
+                         field="static_s")
+    ss = cal.get("static_samples")
+    if st is None and ss is not None and (isinstance(ss, bool) or not isinstance(ss, int) or ss < 0):
+        raise InputError(f"expected a non-negative integer, got {json.dumps(ss)[:40]}", path=cal_path,
+                         field="static_samples")
     if st is not None:
         i_end = int(np.searchsorted(t, t[0] + float(st)))
-    elif cal.get("static_samples") is not None:
-        i_end = int(cal["static_samples"])
+    elif ss is not None:
+        i_end = int(ss)
     else:
         g0 = np.stack([np.asarray(raw[f"ch{spec[f'gyro_{a}'][0]}"], float) * spec[f"gyro_{a}"][1] for a in _AX], 1)
         a0 = np.stack([np.asarray(raw[f"ch{spec[f'accel_{a}'][0]}"], float) * spec[f"accel_{a}"][1] for a in _AX], 1)
@@ -512,6 +555,47 @@ def write_kfgins_text(path, time_s, dtheta_flu, dvel_flu) -> Path:
 # ----------------------------------------------------------------------------- entry point
 def load_logs(path, *, calibration=None, max_gap_s: float = DEFAULT_MAX_GAP_S, static_s=None) -> Logs:
     """Load logs from ``path`` (log folder, run folder, raw ADC folder or KF-GINS text file)."""
+    import dataclasses
+
+    logs = _load_any(path, calibration=calibration, max_gap_s=max_gap_s, static_s=static_s)
+    src = Path(str(logs.source))
+    folder = src if src.is_dir() else src.parent
+    meta_path = logs.meta.get("meta_source") if isinstance(logs.meta.get("meta_source"), str) else folder / "meta.json"
+    try:
+        check_meta(logs.meta)
+    except InputError as e:
+        if e.path == "meta.json":
+            raise InputError(e.message, path=meta_path, field=e.field) from None
+        raise
+    w = _check_aiding_times(logs, folder)
+    if w:
+        logs = dataclasses.replace(logs, warnings=tuple(logs.warnings) + tuple(w))
+    return logs
+
+
+def _check_aiding_times(logs, folder) -> list:
+    """An aiding log (odometer, pendulum, markers) must overlap the IMU log in time: one that lies
+    entirely outside it (a wrong clock or time base) is an error, a partial overlap a warning."""
+    t = np.asarray(logs.imu["time_s"], float)
+    t0, t1 = float(t[0]), float(t[-1])
+    warnings = []
+    for name, tab in (("odometer", logs.odometer), ("pendulum", logs.pendulum), ("markers", logs.markers)):
+        if tab is None or len(tab["time_s"]) == 0:
+            continue
+        ta = np.asarray(tab["time_s"], float)
+        a0, a1 = float(np.min(ta)), float(np.max(ta))
+        span = max(t1 - t0, 1e-9)
+        inside = np.count_nonzero((ta >= t0) & (ta <= t1))
+        if inside == 0:
+            raise InputError(f"no sample inside the IMU log's time span ({name} {a0:.3f} .. {a1:.3f} s, IMU "
+                             f"{t0:.3f} .. {t1:.3f} s): a different clock or time base?",
+                             path=folder / f"{name}.parquet", field="time_s")
+        if name != "markers" and (a0 - t0 > 0.1 * span or t1 - a1 > 0.1 * span):
+            warnings.append(f"{name} covers only {a0:.1f} .. {a1:.1f} s of the IMU log's {t0:.1f} .. {t1:.1f} s")
+    return warnings
+
+
+def _load_any(path, *, calibration=None, max_gap_s: float = DEFAULT_MAX_GAP_S, static_s=None) -> Logs:
     p = Path(path)
     if not p.exists():
         raise InputError("no such file or folder", path=p)

@@ -84,6 +84,15 @@ def _render_pig(sc):
         return None
 
 
+def _health_html(score: dict) -> str:
+    h = score.get("health") if isinstance(score, dict) else None
+    if not isinstance(h, dict):
+        return ""
+    reasons = "; ".join(str(r) for r in h.get("reasons") or []) or "all checks passed"
+    return (f"<p><b>Estimator health: {html.escape(str(h.get('verdict')))}</b> ({html.escape(reasons)})"
+            " -- estimator/health.py</p>")
+
+
 def write_report(out: Path, res: dict | None, score: dict, sc=None) -> Path:
     out = Path(out)
     curvature = None
@@ -118,6 +127,7 @@ pre{{background:#f6f6f6;padding:1em;overflow:auto;max-height:30em}}</style></hea
 <h1>{html.escape(title)}</h1>
 <p>"unaided": the same strapdown navigator from the same static initialisation with no aiding at all (free inertial).
 "uncorrected" (the seed's dashed track): odometer distance laid along the gyro-only attitude, no filter.</p>
+{_health_html(score)}
 <table>{head}{''.join(rows)}</table>
 {''.join(figs)}
 <h2>score.json</h2><pre>{html.escape(json.dumps(score, indent=1, default=str))}</pre>

@@ -84,6 +84,11 @@ def estimate_run(out: Path, est_cfg: dict, *, log=_step) -> dict:
                "observations": {k: getattr(cfg, f"use_{k}") for k in ("odometer", "nhc", "pendulum", "zupt", "markers")},
                "imu_samples": n_imu, "wall_s": wall, "imu_samples_per_s": n_imu / max(wall, 1e-9),
                "init": {"notes": list(getattr(init, "notes", []))}, "notes": list(sol.notes)}
+    from estimator.health import health_report, one_line
+
+    summary["health"] = health_report(sol)
+    if summary["health"]["verdict"] != "ok":
+        log("warning: " + one_line(summary["health"]))
     write_json_atomic(est / "estimate.json", summary)
     log(f"estimated {n_imu} IMU samples in {wall:.1f} s ({cfg.filter}{' + smoother' if cfg.smooth else ''})")
     return {"solution": sol, "bends": bends, "summary": summary, "logs": logs}

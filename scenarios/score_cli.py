@@ -54,8 +54,13 @@ def score_dir(d: Path) -> dict:
         out["slips"] = sc.score_slips(read_table(labels / "slips.parquet", "slips"), ft,
                                       (truth["time_s"][0], truth["time_s"][-1]))
     est = read_json_or_none(d / "estimate" / "estimate.json")
+    if est is None:
+        est = read_json_or_none(d / "estimate.json")          # a folder written by `pigtwin estimate`
     if est:
         out["estimator"] = est
+        h = est.get("health") if isinstance(est, dict) else None
+        if isinstance(h, dict):
+            out["health"] = {"verdict": h.get("verdict"), "reasons": h.get("reasons", [])}
     write_json_atomic(d / "score.json", out)
     return out
 

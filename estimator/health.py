@@ -1,0 +1,127 @@
+"""Estimator health: does the filter still agree with its observations, and is its covariance sane?
+
+``health_report(sol)`` reads only the public fields of ``estimator.runner.Solution``:
+``sol.innovations`` (per group: used / rejected / available flags and normalised innovations),
+``sol.states["sigma"]`` (filter 1-sigma per epoch and state) and ``sol.filter_table`` / ``sol.table``
+(the solution), and returns a JSON-able dict::
+
+    {"verdict": "ok" | "suspect" | "failed", "reasons": [...],
+     "observations": {group: {candidates, used, rejected, rejected_frac, nis_mean_sq, nis_rms,
+                              nis_p95_abs, frac_abs_gt3}},
+     "covariance": {epochs, states, nonfinite, nonpositive, positive_definite (diagonal check),
+                    max_position_sigma_m},
+     "solution": {nonfinite, max_speed_mps}}
+
+Rules (``THRESHOLDS``): an observation group with at least ``min_candidates`` candidate components
+is *suspect* when more than ``suspect_rejected_frac`` of them were rejected by the gate, or when the
+mean squared normalised innovation of the used ones (1 for a consistent filter) is above
+``suspect_nis`` ; *failed* when more than ``failed_rejected_frac`` were rejected or the mean squared
+normalised innovation is above ``failed_nis``. The solution fails when any sigma is non-finite or
+not positive (the covariance diagonal of a positive-definite matrix), when the solution has
+non-finite values, or when its speed exceeds ``max_speed_mps`` (no pig runs at 50 m/s).
+
+The command line (``pigtwin estimate``) writes the report to ``estimate.json["health"]``, prints one
+``pigtwin: warning: estimator health suspect: ...`` line for ``suspect`` and exits with
+``EXIT_HEALTH_FAILED`` (4, after writing every output) for ``failed``.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+EXIT_HEALTH_FAILED = 4
+
+THRESHOLDS = {
+    "min_candidates": 50,
+    "suspect_rejected_frac": 0.05,
+    "failed_rejected_frac": 0.30,
+    "suspect_nis": 4.0,
+    "failed_nis": 25.0,
+    "max_speed_mps": 50.0,
+}
+
+
+def _group_stats(g: dict) -> dict:
+    avail = np.asarray(g.get("available"), bool)
+    used = np.asarray(g.get("used"), bool)
+    rej = np.asarray(g.get("rejected"), bool)
+    nis = np.asarray(g.get("nis"), float)
+    n_av, n_used, n_rej = int(avail.sum()), int(used.sum()), int(rej.sum())
+    z = nis[used] if nis.shape == used.shape else np.zeros(0)
+    z = z[np.isfinite(z)]
+    out = {"candidates": n_av, "used": n_used, "rejected": n_rej,
+           "rejected_frac": (n_rej / n_av) if n_av else 0.0}
+    if len(z):
+        out.update(nis_mean_sq=float(np.mean(z * z)), nis_rms=float(np.sqrt(np.mean(z * z))),
+                   nis_p95_abs=float(np.percentile(np.abs(z), 95)), frac_abs_gt3=float(np.mean(np.abs(z) > 3.0)))
+    else:
+        out.update(nis_mean_sq=None, nis_rms=None, nis_p95_abs=None, frac_abs_gt3=None)
+    return out
+
+
+def health_report(sol, thresholds: dict | None = None) -> dict:
+    """The health report of a ``Solution`` (see the module docstring)."""
+    th = dict(THRESHOLDS, **(thresholds or {}))
+    suspect: list[str] = []
+    failed: list[str] = []
+    obs = {}
+    for name, g in (getattr(sol, "innovations", None) or {}).items():
+        st = _group_stats(g)
+        obs[name] = st
+        if st["candidates"] < th["min_candidates"]:
+            continue
+        rf = st["rejected_frac"]
+        if rf > th["failed_rejected_frac"]:
+            failed.append(f"{name}: {100 * rf:.0f} % of {st['candidates']} updates rejected")
+        elif rf > th["suspect_rejected_frac"]:
+            suspect.append(f"{name}: {100 * rf:.0f} % of {st['candidates']} updates rejected")
+        m = st["nis_mean_sq"]
+        if m is not None:
+            if m > th["failed_nis"]:
+                failed.append(f"{name}: mean squared normalised innovation {m:.3g} (1 when consistent)")
+            elif m > th["suspect_nis"]:
+                suspect.append(f"{name}: mean squared normalised innovation {m:.3g} (1 when consistent)")
+    # covariance: the filter's 1-sigma of every state at every epoch
+    cov = {}
+    states = getattr(sol, "states", None) or {}
+    sig = states.get("sigma")
+    if sig is not None:
+        s = np.asarray(sig, float)
+        nonfinite = int(np.count_nonzero(~np.isfinite(s)))
+        nonpos = int(np.count_nonzero(np.isfinite(s) & (s <= 0)))
+        cov = {"epochs": int(s.shape[0]), "states": int(s.shape[1]) if s.ndim > 1 else 1,
+               "nonfinite": nonfinite, "nonpositive": nonpos, "positive_definite": nonfinite == 0 and nonpos == 0}
+        if nonfinite:
+            failed.append(f"covariance: {nonfinite} non-finite sigma values")
+        if nonpos:
+            failed.append(f"covariance: {nonpos} sigma values <= 0 (not positive definite)")
+    tab = getattr(sol, "table", None) or getattr(sol, "filter_table", None) or {}
+    soln = {}
+    if tab:
+        nf = sum(int(np.count_nonzero(~np.isfinite(np.asarray(v, float)))) for v in tab.values()
+                 if np.asarray(v).dtype.kind == "f")
+        soln["nonfinite"] = nf
+        if nf:
+            failed.append(f"solution: {nf} non-finite values")
+        if all(k in tab for k in ("vel_e_mps", "vel_n_mps", "vel_u_mps")):
+            sp = np.sqrt(np.asarray(tab["vel_e_mps"]) ** 2 + np.asarray(tab["vel_n_mps"]) ** 2
+                         + np.asarray(tab["vel_u_mps"]) ** 2)
+            vmax = float(np.nanmax(sp)) if len(sp) else 0.0
+            soln["max_speed_mps"] = vmax
+            if not vmax <= th["max_speed_mps"]:
+                failed.append(f"solution: speed reaches {vmax:.3g} m/s (> {th['max_speed_mps']:g} m/s)")
+        if all(k in tab for k in ("sigma_e_m", "sigma_n_m")):
+            ps = np.hypot(np.asarray(tab["sigma_e_m"]), np.asarray(tab["sigma_n_m"]))
+            cov["max_position_sigma_m"] = float(np.nanmax(ps)) if len(ps) else None
+    verdict = "failed" if failed else "suspect" if suspect else "ok"
+    return {"verdict": verdict, "reasons": failed + suspect, "observations": obs, "covariance": cov,
+            "solution": soln, "thresholds": th}
+
+
+def one_line(rep: dict) -> str:
+    """The health verdict and its reasons on one line."""
+    r = "; ".join(rep.get("reasons") or []) or "all checks passed"
+    return f"estimator health {rep['verdict']}: {r}"
+
+
