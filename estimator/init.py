@@ -95,7 +95,11 @@ def detect_static(time_s, gyro, accel, odo_time=None, odo_distance=None, *, ref_
         od = np.asarray(odo_distance, float) - float(odo_distance[0])
         mv = np.flatnonzero(np.abs(od) > 0.002)
         if len(mv):
-            odo_k = int(np.searchsorted(t, float(odo_time[mv[0]])))
+            m = int(mv[0])
+            while m > 0 and abs(od[m - 1]) > 1e-12:       # back to the last reading before the wheel turned
+                m -= 1
+            # IMU samples before that reading (one odometer interval of margin for the odometer's delay)
+            odo_k = int(np.searchsorted(t, float(odo_time[max(m - 1, 0)]), side="left"))
     if not moving.any():
         return odo_k
     c = int(np.argmax(moving))
@@ -230,7 +234,7 @@ def initialize(logs, static_s=None, initial_csv=None) -> InitResult:
     span = float(t[-1] - t[0])
     if static_s is not None:
         static_s = float(static_s)
-        if static_s > span:
+        if static_s > span + 1.0:          # (a log that is static throughout may say so)
             where = {"option": dict(field="--static-s"),
                      "metadata": dict(path=Path(str(logs.source)) / "meta.json", field="static_s")}[source]
             raise InputError(f"static segment of {static_s:g} s is longer than the IMU log ({span:.3f} s)", **where)

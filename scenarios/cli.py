@@ -61,7 +61,18 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _on_sigterm(signum, frame):
+    raise SystemExit(128 + signum)       # unwinds: finally blocks remove temp files
+
+
 def main(argv=None) -> int:
+    import signal
+
+    try:
+        if signal.getsignal(signal.SIGTERM) in (signal.SIG_DFL, None):
+            signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:                   # not the main thread
+        pass
     parser = build_parser()
     args = parser.parse_args(argv)
     mod = getattr(args, "_module", None)

@@ -40,6 +40,31 @@ RAW_COLUMNS = ("t", "px", "py", "pz", "qx", "qy", "qz", "qw", "q_arm", "q_wheel"
 _RC = {n: i for i, n in enumerate(RAW_COLUMNS)}
 
 
+def clean_stale_tmp(tmpdir: str | None = None) -> int:
+    """Remove ``$TMPDIR/pigtwin_<pid>_*`` folders whose process no longer exists; returns how many."""
+    import shutil
+
+    base = Path(tmpdir or tempfile.gettempdir())
+    n = 0
+    for d in base.glob("pigtwin_*_*"):
+        try:
+            pid = int(d.name.split("_")[1])
+        except (IndexError, ValueError):
+            continue
+        if pid == os.getpid():
+            continue
+        try:
+            os.kill(pid, 0)
+            continue                      # alive (or not ours to judge)
+        except ProcessLookupError:
+            pass
+        except PermissionError:
+            continue
+        shutil.rmtree(d, ignore_errors=True)
+        n += 1
+    return n
+
+
 @dataclass(frozen=True)
 class Section:
     s0: float
@@ -112,11 +137,17 @@ class Twin:
         self._loaded: dict[int, tuple[int, int]] = {}   # section index -> (body, shape)
         self._tmp = None
         if urdf_path is None:
-            self._tmp = tempfile.TemporaryDirectory(prefix="pigtwin_")
+            clean_stale_tmp()             # folders of killed runs (SIGKILL cannot be caught)
+            self._tmp = tempfile.TemporaryDirectory(prefix=f"pigtwin_{os.getpid()}_")
             urdf_path = Path(self._tmp.name) / "pig.urdf"
             urdf_path.write_text(generate_urdf(pig, self.bore_in))
         self.rng = stream(self.seed, "twin")
-        self._place_pig(urdf_path)
+        try:
+            self._place_pig(urdf_path)
+        finally:
+            if self._tmp is not None:     # pybullet has parsed the URDF: nothing stays in $TMPDIR
+                self._tmp.cleanup()
+                self._tmp = None
 
     # ------------------------------------------------------------------ setup
     def _place_pig(self, urdf_path):
