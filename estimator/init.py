@@ -90,13 +90,14 @@ def detect_static(time_s, gyro, accel, odo_time=None, odo_distance=None, *, ref_
     mg = _moving_average(g, win)
     dev = np.maximum(np.max(np.abs(ma - ref_a) / thr_a, axis=1), np.max(np.abs(mg - ref_g) / thr_g, axis=1))
     moving = dev > 1.0
+    moving[:min(n, win)] = False       # edge windows repeat the first sample (its noise x win/2)
     odo_k = n
     if odo_time is not None and odo_distance is not None and len(odo_time) > 1:
         od = np.asarray(odo_distance, float) - float(odo_distance[0])
         mv = np.flatnonzero(np.abs(od) > 0.002)
         if len(mv):
             m = int(mv[0])
-            while m > 0 and abs(od[m - 1]) > 1e-12:       # back to the last reading before the wheel turned
+            while m > 0 and abs(od[m - 1]) > 5e-4:        # back to the last reading before the wheel turned
                 m -= 1
             # IMU samples before that reading (one odometer interval of margin for the odometer's delay)
             odo_k = int(np.searchsorted(t, float(odo_time[max(m - 1, 0)]), side="left"))
@@ -110,7 +111,7 @@ def detect_static(time_s, gyro, accel, odo_time=None, odo_distance=None, *, ref_
     zw = np.maximum(np.max(np.abs(ma - ref_a) / (3.0 * sd_a / math.sqrt(win) + eps_a), axis=1),
                     np.max(np.abs(mg - ref_g) / (3.0 * sd_g / math.sqrt(win) + eps_g), axis=1))
     k = c
-    while k > 0 and zw[k - 1] > 1.0:
+    while k > win and zw[k - 1] > 1.0:
         k -= 1
     pad = win // 2
     onset = k + (win - 1 - pad)        # the first sample of motion in the first window touching it
@@ -120,7 +121,7 @@ def detect_static(time_s, gyro, accel, odo_time=None, odo_distance=None, *, ref_
         r = math.sqrt(max(float(zw[c]), 1.0))
         extra = (c - k) / (r - 1.0) if r > 1.2 else 5.0 * (c - k)
         onset -= win + int(min(extra, 2.0 / dt))
-    if k == 0:                         # moving from the reference on: no static segment
+    if k <= win:                       # moving from the reference on: no static segment
         return 0
     return int(min(max(0, onset), c + win, odo_k))
 

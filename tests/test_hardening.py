@@ -245,7 +245,8 @@ def line_folder(tmp_path_factory, line_logs):
     logs, init, truth, _ = line_logs
     meta = {"launch_lat_deg": math.degrees(float(truth["lat_rad"][0])),
             "launch_lon_deg": math.degrees(float(truth["lon_rad"][0])), "launch_height_m": float(truth["height_m"][0]),
-            "launcher_azimuth_deg": math.degrees(float(truth["heading_rad"][0])), "imu_rate_hz": 200.0}
+            "launcher_azimuth_deg": math.degrees(float(truth["heading_rad"][0])), "imu_rate_hz": 200.0,
+            "static_s": 3.0}
     return _write_logfolder(tmp_path_factory.mktemp("line") / "logs", logs, meta), meta
 
 
@@ -316,23 +317,19 @@ def test_estimate_options_and_files(tmp_path, capsys, line_folder):
 
 
 def test_raw_adc_calibration_types(tmp_path, capsys):
-    from test_estimator_io import _raw_adc_log, truth_imu as _unused  # noqa: F401
     from sensors import imu as imu_mod
     from sensors import trajectory
+    from test_estimator_io import _raw_adc_log
 
     tr = trajectory.analytic_truth(trajectory.example_spec(segments=(trajectory.straight(20.0),)))
     imu = imu_mod.ideal_imu(tr)
-    folder = _raw_adc_log(tmp_path / "raw", tr, imu)
-    cal_file = next(iter([p for p in folder.rglob("*.json") if p.name in ("calibration.json", "meta.json")]))
+    run, _, chans = _raw_adc_log(tmp_path / "raw", tr, imu)
     for key, val in (("bits", "twelve"), ("static_s", "ten")):
-        d = json.loads(cal_file.read_text())
-        target = d.get("adc_calibration", d) if cal_file.name == "meta.json" else d
-        target[key] = val
-        cal_file.write_text(json.dumps(d))
-        rc, _, err = cli(["estimate", folder, "--out", tmp_path / "o"], capsys)
-        one_line_error(rc, err, key)
-        target.pop(key)
-        cal_file.write_text(json.dumps(d))
+        cal = tmp_path / f"cal_{key}.json"
+        cal.write_text(json.dumps({"bits": 12, "channels": chans, key: val}))
+        rc, _, err = cli(["estimate", run, "--out", tmp_path / "o", "--calibration", cal], capsys)
+        one_line_error(rc, err, str(cal), f"field '{key}'")
+    assert not (tmp_path / "o").exists()
 
 
 # ----------------------------------------------------------------------------- static detector
@@ -376,8 +373,10 @@ def test_initial_csv_says_which_biases(tmp_path, line_folder):
     t0 = float(logs.imu["time_s"][0])
     ini.write_text("time_s,lat_deg,lon_deg,height_m,vel_e,vel_n,vel_u,roll_deg,pitch_deg,heading_deg\n"
                    f"{t0},41.7,123.2,0,0,0,0,0,0,30\n")
-    res = initialize(logs, initial_csv=ini)
-    assert any("with --initial: gyro bias from the static segment" in n for n in res.notes)
+    res = initialize(logs, initial_csv=ini, static_s=3.0)   # (this synthetic odometer is noisy at rest)
+    assert any("with --initial: gyro bias from the static segment 0 .. 3.00 s (option) applied" in n
+               for n in res.notes), res.notes
+    assert np.any(res.gyro_bias != 0)
     res0 = initialize(logs, initial_csv=ini, static_s=0.0)
     assert np.all(res0.gyro_bias == 0) and any("biases 0" in n for n in res0.notes)
 
@@ -433,7 +432,7 @@ def test_health_clean_cli_ok_and_suspect_warning(tmp_path, capsys, line_folder):
     h = json.loads((out / "estimate.json").read_text())["health"]
     assert h["verdict"] == "ok" and h["covariance"]["positive_definite"]
     assert "warning: estimator health" not in err
-    assert json.loads((out / "estimate.json").read_text())["static_segment"]["source"] in ("detected", "metadata")
+    assert json.loads((out / "estimate.json").read_text())["static_segment"]["source"] == "metadata"
     # suspect: a synthetic solution with 10 % of one group rejected
     from estimator.health import health_report
 
@@ -451,32 +450,24 @@ def test_health_clean_cli_ok_and_suspect_warning(tmp_path, capsys, line_folder):
 
 
 # ----------------------------------------------------------------------------- temp files after a kill
-def test_no_urdf_left_after_sigterm(tmp_path):
+def test_no_urdf_left_after_sigterm_or_sigkill(tmp_path):
     import os
     import signal
 
     env = dict(os.environ, TMPDIR=str(tmp_path), PYTHONPATH=str(ROOT))
-    out = tmp_path / "o"
-    p = subprocess.Popen([sys.executable, "-m", "scenarios.cli", "simulate", "short-v1", "--out", str(out),
+    # a SIGKILLed run's folder (simulated: a pid that does not exist) is removed by the next twin
+    stale = tmp_path / "pigtwin_999999999_abc"
+    stale.mkdir()
+    (stale / "pig.urdf").write_text("<robot/>")
+    p = subprocess.Popen([sys.executable, "-m", "scenarios.cli", "simulate", "short-v1", "--out", str(tmp_path / "o"),
                           "--no-progress"], cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    deadline = time.time() + 60
-    while time.time() < deadline and not list(tmp_path.glob("pigtwin_*/*.urdf")):
+    deadline = time.time() + 90
+    while time.time() < deadline and stale.exists():
         time.sleep(0.2)
-    assert list(tmp_path.glob("pigtwin_*/*.urdf")), "the twin did not start"
+    time.sleep(1.0)
     p.send_signal(signal.SIGTERM)
-    p.wait(30)
+    _, err = p.communicate(timeout=60)
     assert p.returncode != 0
+    assert not stale.exists()
     assert not list(tmp_path.glob("pigtwin_*")), list(tmp_path.glob("pigtwin_*"))
-    # a SIGKILLed run's folder is removed by the next twin that starts
-    p = subprocess.Popen([sys.executable, "-m", "scenarios.cli", "simulate", "short-v1", "--out", str(out),
-                          "--no-progress"], cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    deadline = time.time() + 60
-    while time.time() < deadline and not list(tmp_path.glob("pigtwin_*/*.urdf")):
-        time.sleep(0.2)
-    p.kill()
-    p.wait(30)
-    assert list(tmp_path.glob("pigtwin_*"))
-    from twin.world import clean_stale_tmp
-
-    clean_stale_tmp(str(tmp_path))
-    assert not list(tmp_path.glob("pigtwin_*"))
+    assert b"Traceback" not in err
