@@ -91,7 +91,10 @@ def load_yaml(text, source="<memory>"):
         raise InputError(f"YAML file larger than {MAX_YAML_BYTES // (1024 * 1024)} MiB", path=source)
     if "\x00" in text:
         raise InputError("not a text file (NUL byte)", path=source)
-    loader = _Loader(text)
+    try:
+        loader = _Loader(text)
+    except yaml.YAMLError as e:
+        raise InputError(f"not valid YAML: {' '.join(str(e).split())[:160]}", path=source) from None
     try:
         node = loader.get_single_node()
         if node is None:

@@ -41,6 +41,7 @@ def _available():
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # one line, exit 2 (argparse's own convention too)
+        message = "".join(c if c.isprintable() else repr(c)[1:-1] for c in " ".join(str(message).split()))
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
@@ -82,7 +83,8 @@ def main(argv=None) -> int:
     try:
         rc = importlib.import_module(mod).run(args)
     except InputError as e:
-        print(f"pigtwin: error: {e}", file=sys.stderr)
+        text = "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(e))
+        print(f"pigtwin: error: {text}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # e.g. `pigtwin scenarios | head`
         import os
