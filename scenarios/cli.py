@@ -41,6 +41,7 @@ def _available():
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # one line, exit 2 (argparse's own convention too)
+        message = "".join(c if c.isprintable() else repr(c)[1:-1] for c in " ".join(str(message).split()))
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
@@ -61,7 +62,18 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _on_sigterm(signum, frame):
+    raise SystemExit(128 + signum)       # unwinds: finally blocks remove temp files
+
+
 def main(argv=None) -> int:
+    import signal
+
+    try:
+        if signal.getsignal(signal.SIGTERM) in (signal.SIG_DFL, None):
+            signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:                   # not the main thread
+        pass
     parser = build_parser()
     args = parser.parse_args(argv)
     mod = getattr(args, "_module", None)
@@ -71,7 +83,8 @@ def main(argv=None) -> int:
     try:
         rc = importlib.import_module(mod).run(args)
     except InputError as e:
-        print(f"pigtwin: error: {e}", file=sys.stderr)
+        text = "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(e))
+        print(f"pigtwin: error: {text}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # e.g. `pigtwin scenarios | head`
         import os
