@@ -125,6 +125,7 @@ def run(args) -> int:
         kw = {"filter": args.filter, "smooth": bool(args.smooth)}
         if noise is not None:
             kw["noise"] = noise
+            kw["auto_noise"] = False
         cfg = EstimatorConfig(**kw)
         sol = estimate(logs, init, cfg)
         table = sol.table

@@ -77,11 +77,15 @@ class NoiseModel:
     zupt_mps: float = 0.005
     odo_scale_sigma: float = 0.01
     odo_scale_rw_rts: float = 1e-5
+    # gyro scale factor + misalignment (dimensionless): a turn of up to 90 degrees leaves an attitude
+    # error of this times the angle, spread as process noise s^2 (pi/2) |dtheta| per epoch (0: off)
+    gyro_scale_misalignment: float = 0.0
 
     def __post_init__(self):
         for f in fields(self):
             object.__setattr__(self, f.name, float(getattr(self, f.name)))
         _check_positive(self, allow_zero={"pendulum_b1_extra_rad", "gyro_bias_rw_radps_rts", "accel_bias_rw_mps2_rts", "odo_scale_rw_rts",
+                                          "gyro_scale_misalignment",
                                           "gyro_bias_sigma_radps", "accel_bias_sigma_mps2"},
                         allow_inf={"gyro_bias_tau_s", "accel_bias_tau_s"})
 
@@ -248,6 +252,10 @@ class EstimatorConfig:
     # meta.json "odometer_lever_arm_m" if present, else zero.
     odo_lever_arm_m: tuple[float, float, float] | None = None
     gate_sigma: float = 6.0              # gate for NHC / pendulum / ZUPT (inf = off)
+    # a gated NHC / pendulum / ZUPT rejected for longer than this is re-admitted with its variance
+    # inflated (the same rule as the odometer's; issue 13: a locked-out NHC let the vertical channel run)
+    gate_max_reject_s: float = 3.0
+    gate_readmit_inflation: float = 100.0
     # pendulums hang along the specific force: predict them with the pig's kinematic acceleration
     # (odometer dv/dt, centripetal omega x v from the gyros), averaged over this window [s]
     pendulum_accel_compensation: bool = True
@@ -278,6 +286,11 @@ class EstimatorConfig:
     smoother_node_interval_s: float = 0.2  # RTS nodes (exact smoothing at nodes; interpolated between)
     initial: InitialSigmas = field(default_factory=InitialSigmas)
     noise: NoiseModel = field(default_factory=NoiseModel)
+    # derive the IMU noise, the aiding noise, the initial sigmas and the clipping limits from the IMU
+    # datasheet in the log's meta.json (estimator.datasheet: one documented rule) when it has one.
+    # Set False by an explicit noise model or initial sigmas (scenario noise / noise_file / initial,
+    # pigtwin estimate --noise), which are then used as given.
+    auto_noise: bool = True
 
     def __post_init__(self):
         if self.filter not in ("ukf", "ekf"):

@@ -26,6 +26,7 @@ import inspect
 import os
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -34,6 +35,7 @@ from .observations import Layout
 __all__ = ["kernel", "kernel_source", "kernel_dir"]
 
 _LOADED: dict = {}
+_LOCK = threading.Lock()          # one generation / import per kernel, also with threaded workers (dask)
 _DEPENDS = ("stages.py", "ukf.py", "ekf.py", "errormodel.py", "filter_linalg.py", "mechanization.py",
             "loop_template.py", "kernels.py")
 # first-use compile time measured by benchmarks/bench_compile.py on a 2-core machine (idle)
@@ -148,6 +150,11 @@ def _dependency_hash(lay: Layout, text: str) -> str:
 
 def kernel(lay: Layout, filt: str):
     """The compiled-kernel module for this observation set and filter (generated on first use)."""
+    with _LOCK:
+        return _kernel(lay, filt)
+
+
+def _kernel(lay: Layout, filt: str):
     text = kernel_source(lay, filt)
     key = _dependency_hash(lay, text)
     name = f"pigtwin_kernel_{filt}_{key}"

@@ -10,16 +10,17 @@ says in which order the stages run.
 Per IMU sample k0+1 .. N-1: ``imu_sample`` (bias-compensated increments -> mechanization, 200 Hz).
 Every ``dec`` samples (an epoch, 100 Hz by default; epoch 0 = the initial state, no update):
 model (F, G, Phi, Gam) -> prediction -> smoother chunk bookkeeping -> the observations' candidate
-rows -> update (UKF: predictions at sigma points; EKF: Jacobian rows, sequential scalars) ->
-per-observation bookkeeping -> smoother node -> closed-loop feedback into the navigator and
+rows (re-admitted with inflated variance after a long rejection) -> update (UKF: predictions at
+sigma points; EKF: Jacobian rows, sequential scalars) -> per-observation bookkeeping -> smoother node -> closed-loop feedback into the navigator and
 biases -> store -> reset of the error state.
 """
 import numba
 
 from estimator.filter_linalg import chol_lower
 from estimator.stages import (clear_epoch_outputs, ekf_update, epoch_model, epoch_reset, feedback, imu_sample,
-                              loop_start, predict_ekf, predict_ukf, smoother_close_node, smoother_open_node,
-                              smoother_propagate, store, ukf_finish, ukf_update)
+                              loop_start, predict_ekf, predict_ukf, readmit_rows, rejection_timers,
+                              smoother_close_node, smoother_open_node, smoother_propagate, store, ukf_finish,
+                              ukf_update)
 
 # The generated dispatch section defines build_rows, predict_points, jacobian_rows, after_update;
 # the generated last line binds _predict, _update.
@@ -68,7 +69,7 @@ def run_loop(imu, init, lp, data, par, use, w, out):
         ep += 1
         if ep >= n_ep:
             break
-        epoch_model(w, lp)
+        epoch_model(w, lp, imu, ep)
         _predict(w, lp)  # noqa: F821 (generated)
         is_node = False
         if smooth:
@@ -77,10 +78,12 @@ def run_loop(imu, init, lp, data, par, use, w, out):
             if is_node:
                 smoother_open_node(w, out, n_nodes)
         m, release = build_rows(ep, w, data, par, use)  # noqa: F821 (generated)
+        readmit_rows(w, m, lp)
         clear_epoch_outputs(out, ep)
         nc = 0 if release else lp.n_consider
         _update(w, out, ep, m, lp, nc, smooth and not is_node)  # noqa: F821 (generated)
         after_update(ep, w, out, par)  # noqa: F821 (generated)
+        rejection_timers(w, out, ep)
         if smooth and is_node:
             n_nodes = smoother_close_node(w, out, n_nodes, ep)
         feedback(w)

@@ -33,7 +33,7 @@ def reverse_inputs(imu, k0, dec, obs):
     """Reversed IMU (samples k0 .. k0 + (n_ep-1) dec, as a stages.ImuInput) and per-epoch
     observations (each observation's declared parity, ``observations.reverse_data``)."""
     from .stages import ImuInput
-    t, dth, dvl = imu
+    t, dth, dvl = imu[:3]
     n_ep = len(obs["t_ep"])
     k1 = k0 + (n_ep - 1) * dec
     idx = np.arange(k1, k0 - 1, -1)               # original sample of reversed sample i
@@ -46,7 +46,11 @@ def reverse_inputs(imu, k0, dec, obs):
     dv[0] = dvl[k1]
     data = tuple(reverse_data(o, d) for o, d in zip(obs["layout"].observations, obs["data"]))
     robs = dict(obs, t_ep=tr[::dec].copy(), data=data)
-    return ImuInput(tr, np.ascontiguousarray(th), np.ascontiguousarray(dv)), robs
+    q_extra = None
+    if imu.q_extra is not None:            # the epoch's extra noise covers the interval ending at it
+        q_extra = np.zeros_like(imu.q_extra)
+        q_extra[1:] = imu.q_extra[::-1][:-1]
+    return ImuInput(tr, np.ascontiguousarray(th), np.ascontiguousarray(dv), q_extra), robs
 
 
 def run_reverse(imu, k0, dec, obs, fw, cfg, P_end):

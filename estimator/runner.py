@@ -30,6 +30,26 @@ __all__ = ["Solution", "estimate", "prepare_observations", "slice_observations",
            "initial_covariance", "observation_groups"]
 
 
+def _datasheet_config(cfg: EstimatorConfig, logs, init):
+    """(config, datasheet or None, notes): with ``cfg.auto_noise`` and an IMU datasheet in the log's
+    meta.json, the noise model and initial sigmas by estimator.datasheet's rule."""
+    from .datasheet import datasheet_from_meta, initial_sigmas, noise_model
+    meta = _get(logs, "meta") or {}
+    ds = datasheet_from_meta(meta)
+    if ds is None:
+        return cfg, None, []
+    if not cfg.auto_noise:
+        return cfg, ds, [f"noise model as given (IMU datasheet {ds.name!r} used for the clipping limits only)"]
+    static_s = float(_get(init, "static_s") or 0.0)
+    imu_meta = meta.get("imu") if isinstance(meta.get("imu"), dict) else {}
+    removed = imu_meta.get("static_reference") is not None
+    nm = noise_model(ds, cfg.noise)
+    ini = initial_sigmas(ds, static_s, removed, cfg.initial)
+    note = (f"noise and initial sigmas from the IMU datasheet {ds.name!r} (estimator.datasheet; static "
+            f"segment {static_s:.1f} s, turn-on biases {'removed by the logger' if removed else 'in the data'})")
+    return cfg.replace(noise=nm, initial=ini), ds, [note]
+
+
 def observation_groups(observations=None) -> dict:
     """name -> slot indices of every observation in the (default) registry."""
     return obs_registry.layout(observations).groups()
@@ -127,8 +147,10 @@ def loop_parameters(cfg: EstimatorConfig, nx: int, k0: int, dec: int, w_sign: fl
     nm = cfg.noise
     sqrt_c, wm0, wc0, wi = ukf_weights(nx + 6, cfg.ukf_alpha, cfg.ukf_beta, cfg.ukf_kappa)
     return LoopPar(int(k0), int(dec), float(w_sign), int(node_every), 2 if cfg.heading_consider else 0,
+                   cfg.gate_max_reject_s, cfg.gate_readmit_inflation,
                    nm.gyro_arw_radps_rthz, nm.accel_vrw_mps2_rthz, nm.bias_psd("gyro"), nm.bias_psd("accel"),
-                   nm.gyro_bias_tau_s, nm.accel_bias_tau_s, nm.odo_scale_rw_rts ** 2, sqrt_c, wm0, wc0, wi)
+                   nm.gyro_bias_tau_s, nm.accel_bias_tau_s, nm.odo_scale_rw_rts ** 2,
+                   nm.gyro_scale_misalignment ** 2 * (0.5 * math.pi), sqrt_c, wm0, wc0, wi)
 
 
 def run_filter(imu, init, obs: dict, cfg: EstimatorConfig, k0: int, dec: int, w_sign: float = 1.0,
@@ -140,14 +162,18 @@ def run_filter(imu, init, obs: dict, cfg: EstimatorConfig, k0: int, dec: int, w_
     from .stages import ImuInput, InitState, make_out, make_work
     # writable contiguous float64 copies: one compiled signature whatever the caller passes
     init = InitState(*(np.array(a, dtype=np.float64, order="C") for a in init))
-    imu = ImuInput(*(np.ascontiguousarray(a, dtype=np.float64) for a in imu))
     lay = obs["layout"]
+    n_ep = len(obs["t_ep"])
+    q_extra = np.zeros((n_ep, 2)) if imu.q_extra is None else imu.q_extra
+    imu = ImuInput(*(np.ascontiguousarray(a, dtype=np.float64) for a in (*imu[:3], q_extra)))
     nx = init.P.shape[0]
     n_ep = len(obs["t_ep"])
     node_every = max(1, int(round(cfg.smoother_node_interval_s * cfg.update_rate_hz))) if smooth else 0
     ns = (n_ep // max(node_every, 1)) + 2 if smooth else 1
     out = make_out(n_ep, nx, lay.n_slots, ns)
     w = make_work(nx, lay.n_slots, len(lay.observations), lay.n_aux, lay.n_mem, CONSIDER_STATES)
+    w.slot_obs[:] = [i for i, o in enumerate(lay.observations) for _ in o.slots]
+    w.readmit[:] = [1 if o.readmit else 0 for o in lay.observations]
     lp = loop_parameters(cfg, nx, k0, dec, w_sign, node_every)
     par = obs_registry.params_all(lay, cfg, obs["ctx"])
     mod = kernels.kernel(lay, cfg.filter)
@@ -253,6 +279,7 @@ def estimate(logs, init, config: EstimatorConfig | None = None, *, unaided: bool
     cfg = config or EstimatorConfig()
     t, dth, dvl = _imu(logs)
     state, gb, ab = _init_parts(init)
+    cfg, ds, notes = _datasheet_config(cfg, logs, init)
     k0 = int(np.argmin(np.abs(t - state.time_s)))
     if abs(t[k0] - state.time_s) > 1e-6:
         raise InputError(f"initial state time {state.time_s} is not an IMU sample time", field="time_s")
@@ -280,12 +307,19 @@ def estimate(logs, init, config: EstimatorConfig | None = None, *, unaided: bool
     P0 = initial_covariance(cfg, state.lat_rad, state.height_m)
     init0 = InitState(np.asarray(state.q_nb, float).copy(), np.asarray(state.vel_n, float).copy(),
                       np.array([state.lat_rad, state.lon_rad, state.height_m]), np.concatenate([gb, ab, [0.0]]), P0)
-    imu = ImuInput(t, dth, dvl)
+    q_extra = None
+    if ds is not None:
+        from .datasheet import clipping_variance
+        q_extra = clipping_variance(_get(logs, "imu"), ds, k0, dec, n_ep)
+        n_clip = int(np.count_nonzero(q_extra.any(axis=1)))
+        if n_clip:
+            notes.append(f"IMU saturated in {n_clip} filter epochs (datasheet range): their increments are "
+                         "distrusted (process noise added)")
+    imu = ImuInput(t, dth, dvl, q_extra)
     fw = run_filter(imu, init0, obs, cfg, k0, dec, 1.0, cfg.smooth)
     osc = cfg.estimate_odo_scale
     ftab = solution_table(fw["t_ep"], fw["nav"], fw["bias"], fw["dP"], osc)
     states = {"time_s": fw["t_ep"], "names": STATE_NAMES[:P0.shape[0]], "dx": fw["dx"], "sigma": fw["dP"]}
-    notes = []
     table = ftab
     sm_nav, sm_var, sm_bias = None, None, None
     if cfg.smooth:

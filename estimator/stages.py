@@ -52,11 +52,14 @@ from .ukf import ukf_predict_csr
 N_NOISE = 6          # white process-noise inputs (gyro, accelerometer) of the error model
 
 # --------------------------------------------------------------------------- named records
-ImuInput = namedtuple("ImuInput", "time_s dtheta_b dvel_b")
+# q_extra (n_ep, 2): extra process-noise variance of each epoch [attitude rad^2, velocity (m/s)^2], e.g. from
+# saturated samples (estimator.datasheet.clipping_variance); None = zeros
+ImuInput = namedtuple("ImuInput", "time_s dtheta_b dvel_b q_extra", defaults=(None,))
 InitState = namedtuple("InitState", "q_nb v_n llh bias P")      # bias = [b_g (3), b_a (3), k_odo]
 LoopPar = namedtuple("LoopPar", [
     "k0", "dec", "w_sign", "node_every", "n_consider",          # int, int, float, int, int
-    "gyro_arw", "accel_vrw", "psd_bg", "psd_ba", "tau_g", "tau_a", "psd_k",
+    "gate_max_reject_s", "gate_readmit_inflation",              # re-admission of gated observations
+    "gyro_arw", "accel_vrw", "psd_bg", "psd_ba", "tau_g", "tau_a", "psd_k", "gyro_turn_k",
     "sqrt_c", "wm0", "wc0", "wi"])                               # UKF weights (ukf.ukf_weights)
 _OUT_FIELDS = ("nav", "bias", "dx", "dP", "nrm", "flag", "node_a", "node_J", "node_W", "node_epoch", "P_last")
 
@@ -120,6 +123,8 @@ _WORK_FIELDS = {
     # candidate rows of the epoch: slot, innovation reference z, variance r, gate [lo, hi]
     "row_slot": ("ns", "i"), "row_z": ("ns",), "row_r": ("ns",), "row_lo": ("ns",), "row_hi": ("ns",),
     "active": ("no", "i"), "aux": ("na",), "mem": ("nm",),
+    # gate re-admission: slot -> observation, which observations re-admit, seconds rejected
+    "slot_obs": ("ns", "i"), "readmit": ("no", "i"), "rej_s": ("no",),
     # UKF update
     "xs": ("nx",), "C_true": (3, 3), "v_true": (3,), "R3": (3, 3), "hv": ("nsx",),
     "Zs": ("ns", "npts"), "zhat": ("ns",), "Pzz": ("ns", "ns"), "Pxz": ("nx", "ns"), "Lz": ("ns", "ns"),
@@ -150,12 +155,14 @@ structref.define_proxy(Work, _WorkType, list(_WORK_FIELDS))
 @numba.njit(cache=True)
 def _new_work(a):
     """Work from a tuple of its arrays in field order (compiled once and cached: the structref's
-    own Python constructor would be compiled anew in every process)."""
+    own Python constructor would be compiled anew in every process). One a[i] per _WORK_FIELDS
+    entry (tests/test_architecture.py checks the count)."""
     return Work(a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7], a[8], a[9], a[10], a[11], a[12], a[13], a[14],
         a[15], a[16], a[17], a[18], a[19], a[20], a[21], a[22], a[23], a[24], a[25], a[26], a[27], a[28], a[29],
         a[30], a[31], a[32], a[33], a[34], a[35], a[36], a[37], a[38], a[39], a[40], a[41], a[42], a[43], a[44],
         a[45], a[46], a[47], a[48], a[49], a[50], a[51], a[52], a[53], a[54], a[55], a[56], a[57], a[58], a[59],
-        a[60], a[61], a[62], a[63], a[64], a[65], a[66], a[67], a[68], a[69], a[70], a[71], a[72], a[73])
+        a[60], a[61], a[62], a[63], a[64], a[65], a[66], a[67], a[68], a[69], a[70], a[71], a[72], a[73], a[74],
+        a[75], a[76])
 
 
 @numba.njit(cache=True)
@@ -246,8 +253,10 @@ def reverse_earth_rate(w, dt):
 
 # --------------------------------------------------------------------------- per epoch: model, prediction
 @numba.njit(cache=True)
-def epoch_model(w, lp):
-    """C_nb and f_n of the epoch, F, G, Phi (and its row lists), Gam, Qw and Q_add."""
+def epoch_model(w, lp, imu, ep):
+    """C_nb and f_n of the epoch, F, G, Phi (and its row lists), Gam, Qw and Q_add (bias driving
+    noise, plus the epoch's extra attitude / velocity variance: saturated samples in imu.q_extra,
+    and the gyro scale-factor / misalignment term gyro_turn_k |dtheta| of the turn)."""
     C, dt_ep = w.C_nb, w.sum_dt[0]
     nx = w.x.shape[0]
     dcm_into_nb(w.q_nb, C)
@@ -268,6 +277,13 @@ def epoch_model(w, lp):
         w.Qadd[i, i] = lp.psd_ba * dt_ep
     if nx > 15:
         w.Qadd[15, 15] = lp.psd_k * dt_ep
+    th = w.sum_dtheta_b
+    q_att = imu.q_extra[ep, 0] + lp.gyro_turn_k * math.sqrt(th[0] * th[0] + th[1] * th[1] + th[2] * th[2])
+    q_vel = imu.q_extra[ep, 1]
+    if q_att != 0.0 or q_vel != 0.0:
+        for i in range(3):
+            w.Qadd[i, i] += q_att
+            w.Qadd[3 + i, 3 + i] += q_vel
 
 
 @numba.njit(cache=True)
@@ -665,6 +681,36 @@ def loop_start(w, init, out, lp, imu):
         out.node_epoch[0] = 0
         smoother_reset(w)
     imu_start(w, imu, lp.k0)
+
+
+@numba.njit(cache=True)
+def readmit_rows(w, m, lp):
+    """A gated observation (``Observation.readmit``) whose rows have all been rejected for longer
+    than lp.gate_max_reject_s is the filter's problem, not the sensor's: accept its rows again with
+    the variance inflated lp.gate_readmit_inflation times (its covariance then pulls the filter back)."""
+    for a in range(m):
+        o = w.slot_obs[w.row_slot[a]]
+        if w.readmit[o] == 1 and w.rej_s[o] > lp.gate_max_reject_s:
+            w.row_r[a] *= lp.gate_readmit_inflation
+            w.row_lo[a] = -1e300
+            w.row_hi[a] = 1e300
+
+
+@numba.njit(cache=True)
+def rejection_timers(w, out, ep):
+    """Per observation: seconds during which its candidate rows were all rejected (reset by a use)."""
+    for o in range(w.rej_s.shape[0]):
+        used = False
+        rejected = False
+        for sl in range(w.slot_obs.shape[0]):
+            if w.slot_obs[sl] == o:
+                f = out.flag[ep, sl]
+                used = used or f == 1
+                rejected = rejected or f == 2
+        if used:
+            w.rej_s[o] = 0.0
+        elif rejected:
+            w.rej_s[o] += w.sum_dt[0]
 
 
 @numba.njit(cache=True)

@@ -59,6 +59,8 @@ def config_from_dict(d: dict | None, where="<scenario>: estimator"):
             raise InputError(f"expected {type(ref).__name__}, got {v!r}",
                              path=where, field=k)
     kw.update(d)
+    if ("noise" in kw or "initial" in kw) and "auto_noise" not in kw:
+        kw["auto_noise"] = False         # an explicit noise model / initial sigmas is used as given
     try:
         return EstimatorConfig(**kw)
     except (TypeError, ValueError) as e:

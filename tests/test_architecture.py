@@ -55,3 +55,15 @@ def test_one_compiled_geodesy_copy():
             if p.name != "geodesy.py" and any(lit in p.read_text() for lit in ("6378137", "7.292115", "9.78032",
                                                                                "0.0066943"))]
     assert not hits, hits
+
+
+def test_work_record_constructor_covers_every_field():
+    import ast
+    import inspect
+
+    from estimator import stages
+    src = inspect.getsource(stages._new_work.py_func)
+    n = sum(isinstance(n, ast.Subscript) for n in ast.walk(ast.parse(src)))
+    assert n == len(stages._WORK_FIELDS)
+    src = inspect.getsource(stages._new_out.py_func)
+    assert sum(isinstance(n, ast.Subscript) for n in ast.walk(ast.parse(src))) == len(stages._OUT_FIELDS)

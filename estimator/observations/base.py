@@ -32,7 +32,10 @@ dispatch code from the registry, so adding an observation never means editing th
   shifted by one), and ``reverse_sign``: +1/-1 per array or a tuple of per-column signs.
 - ``suppresses``: observation names it replaces in an epoch where it has rows (ZUPT replaces
   the odometer and the NHC while standing still); ``releases_consider``: in an epoch where it has
-  rows, the Schmidt consider states (heading, z-gyro bias) are updated too (surveyed fixes).
+  rows, the Schmidt consider states (heading, z-gyro bias) are updated too (surveyed fixes);
+  ``readmit``: when all its rows have been rejected for longer than ``gate_max_reject_s``, they
+  are accepted again with their variance inflated ``gate_readmit_inflation`` times (a gate must
+  not lock out the observation that would bring a diverging filter back).
 
 Registry order is processing order (EKF sequential updates) and slot order.
 """
@@ -82,6 +85,7 @@ class Observation:
     n_mem: int = 0
     suppresses: tuple = ()
     releases_consider: bool = False
+    readmit: bool = False                  # re-admit after gate_max_reject_s of rejection (stages.readmit_rows)
     noise_fields: tuple = ()
     config_fields: tuple = ()
     tunable: tuple = ()

@@ -58,6 +58,7 @@ def jacobian(w, slot0, aux0):
 
 
 OBSERVATION = Observation(
+    readmit=True,
     name="nhc", slots=("nhc_y", "nhc_z"), use_field="use_nhc",
     prepare=prepare, params=params, candidates=candidates, predict=predict, jacobian=jacobian,
     reverse=("instant",), reverse_sign=(1.0,),

@@ -146,6 +146,7 @@ def jacobian(w, slot0, aux0):
 
 
 OBSERVATION = Observation(
+    readmit=True,
     name="pendulum", slots=("pendulum_b1", "pendulum_b2"), use_field="use_pendulum",
     prepare=prepare, params=params, candidates=candidates, predict=predict, jacobian=jacobian, n_aux=3,
     reverse=("instant", "instant"), reverse_sign=((1.0, 1.0, 1.0, -1.0, -1.0), 1.0),

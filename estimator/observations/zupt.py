@@ -88,6 +88,7 @@ def jacobian(w, slot0, aux0):
 
 
 OBSERVATION = Observation(
+    readmit=True,
     name="zupt", slots=("zupt_e", "zupt_n", "zupt_u"), use_field="use_zupt",
     prepare=prepare, params=params, candidates=candidates, predict=predict, jacobian=jacobian,
     reverse=("instant",), reverse_sign=(1.0,), suppresses=("odometer", "nhc"),

@@ -1,0 +1,198 @@
+"""Filter defaults derived from the IMU datasheet: one rule for every line, latitude and grade.
+
+The log's ``meta.json`` names the IMU's specification, as ``imu_datasheet`` (real logs: write the
+datasheet's figures there, field names below) or, for the twin's logs, ``sensor_model.imu`` (the
+preset, i.e. its datasheet; the realisation of the errors, ``sensor_model.imu_realisation``, is
+never read). Units are the datasheet's:
+
+    gyro:  arw_deg_rth, bias_instability_deg_h, bias_corr_time_s, rrw_deg_h_rth, bias_turn_on_deg_h,
+           range_deg_s, scale_factor_ppm, misalignment_mrad
+    accel: vrw_ug_rthz, bias_instability_ug, bias_corr_time_s, rrw_ug_rts, bias_turn_on_mg, range_g,
+           scale_factor_ppm, misalignment_mrad
+
+The rule (``noise_model`` / ``initial_sigmas``), stated once:
+
+- white noise: gyro ARW and accelerometer VRW as given;
+- in-run bias: a first-order Gauss-Markov process with the bias instability as its stationary
+  sigma and the datasheet's correlation time, plus the rate random walk as a random walk;
+- unmodelled deterministic accelerometer errors (scale factor, misalignment) act on the signal: a
+  misalignment delta turns gravity into a bias of delta g on the horizontal axes, a scale factor s
+  a bias of s g on the vertical one. A pig's attitude changes little, so these are nearly constant:
+  they widen the *initial* accelerometer bias sigma (root-sum-square with (misalignment + scale
+  factor) g), not the bias process;
+- initial gyro bias: what is left after the static segment of length T estimates it,
+  sqrt((ARW / sqrt(T))^2 + BI^2); without a static segment the turn-on bias;
+- initial accelerometer bias: the turn-on bias (levelling cannot tell a horizontal bias from
+  tilt) and the misalignment / scale-factor term, unless the logger removed the static zero
+  offsets (the seed's eq. 32: meta.json ``imu.static_reference``, which also removes the
+  misalignment term at the static attitude), then what that leaves, sqrt((VRW / sqrt(T))^2 + BI^2);
+- initial roll and pitch: the levelling error that bias gives, b_a / g, root-sum-square with the
+  default 0.1 degree; heading: the launcher azimuth's 0.1 degree;
+- aiding noise: what the pig does, not the IMU: the white-noise equivalents measured on the
+  twin's truth (scenarios/noise/yang2012-mems-v1.yaml: odometer 0.05 m/s, NHC 0.05 m/s, pendulums
+  1 degree at 100 Hz), the same for every grade;
+- gyro scale factor and misalignment are left out of the rule: they are constants, and white
+  process noise cannot stand for a constant (it would decorrelate the error of a bend from that of
+  the next, which is what a smoother between fixes relies on). ``NoiseModel.gyro_scale_misalignment``
+  adds such a term for studies (s^2 (pi/2) |dtheta| attitude variance per epoch); states for them
+  would be the right model;
+- clipping: the gyro and accelerometer ranges (``range_deg_s``, ``range_g``) mark saturated
+  samples (``clipping_mask``), whose rotation / velocity increments the filter then does not trust:
+  each saturated sample adds (range dt)^2 times the length of its saturated run so far (a run of
+  N samples: a coherent error of order N range dt) to the attitude / velocity process noise
+  (``clipping_variance``).
+
+None of these values is chosen by looking at a scored run.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .config import InitialSigmas, NoiseModel
+
+__all__ = ["Datasheet", "datasheet_from_meta", "noise_model", "initial_sigmas", "clipping_mask", "clipping_variance",
+           "PIG_AIDING"]
+
+_DEG = math.pi / 180.0
+_G0 = 9.80665
+# white-noise equivalents of pig behaviour at 100 Hz (scenarios/noise/yang2012-mems-v1.yaml, measured
+# on the twin's yang2012-track-v1 truth): what the pig does, whatever the IMU
+PIG_AIDING = {"odometer_mps": 0.05, "nhc_mps": 0.05, "pendulum_rad": 1.0 * _DEG, "zupt_mps": 0.005}
+_GYRO = ("arw_deg_rth", "bias_instability_deg_h", "bias_corr_time_s", "rrw_deg_h_rth", "bias_turn_on_deg_h",
+         "range_deg_s", "scale_factor_ppm", "misalignment_mrad")
+_ACCEL = ("vrw_ug_rthz", "bias_instability_ug", "bias_corr_time_s", "rrw_ug_rts", "bias_turn_on_mg", "range_g",
+          "scale_factor_ppm", "misalignment_mrad")
+_REQUIRED = {"gyro": ("arw_deg_rth", "bias_instability_deg_h"), "accel": ("vrw_ug_rthz", "bias_instability_ug")}
+
+
+@dataclass(frozen=True)
+class Datasheet:
+    """An IMU specification in datasheet units (missing optional figures are 0 / inf)."""
+
+    name: str
+    gyro: dict
+    accel: dict
+
+
+def _num(v, default):
+    if v is None:
+        return default
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        return default
+    return x if x == x else default
+
+
+def datasheet_from_meta(meta) -> Datasheet | None:
+    """The IMU datasheet of a log (``imu_datasheet`` or ``sensor_model.imu``), or None."""
+    if not isinstance(meta, dict):
+        return None
+    d = meta.get("imu_datasheet")
+    if not isinstance(d, dict):
+        sm = meta.get("sensor_model")
+        d = sm.get("imu") if isinstance(sm, dict) else None
+    if not isinstance(d, dict) or not isinstance(d.get("gyro"), dict) or not isinstance(d.get("accel"), dict):
+        return None
+    for part, keys in _REQUIRED.items():
+        if any(_num(d[part].get(k), None) is None for k in keys):
+            return None
+    gyro = {k: _num(d["gyro"].get(k), math.inf if k in ("bias_corr_time_s", "range_deg_s") else 0.0) for k in _GYRO}
+    accel = {k: _num(d["accel"].get(k), math.inf if k in ("bias_corr_time_s", "range_g") else 0.0) for k in _ACCEL}
+    return Datasheet(str(d.get("name", "imu")), gyro, accel)
+
+
+def _gm(sigma, tau):
+    """(sigma, tau) of a Gauss-Markov bias; tau inf keeps it a random constant."""
+    return sigma, (tau if tau > 0 else math.inf)
+
+
+def noise_model(ds: Datasheet, base: NoiseModel | None = None) -> NoiseModel:
+    """The filter's noise model by the module's rule (aiding terms: ``PIG_AIDING`` over ``base``)."""
+    g, a = ds.gyro, ds.accel
+    b = base or NoiseModel()
+    sg, tg = _gm(g["bias_instability_deg_h"] * _DEG / 3600.0, g["bias_corr_time_s"])
+    sa, ta = _gm(a["bias_instability_ug"] * 1e-6 * _G0, a["bias_corr_time_s"])
+    kw = dict(gyro_arw_radps_rthz=g["arw_deg_rth"] * _DEG / 60.0, gyro_bias_sigma_radps=sg, gyro_bias_tau_s=tg,
+              gyro_bias_rw_radps_rts=g["rrw_deg_h_rth"] * _DEG / 3600.0 / 60.0,
+              accel_vrw_mps2_rthz=a["vrw_ug_rthz"] * 1e-6 * _G0, accel_bias_sigma_mps2=sa, accel_bias_tau_s=ta,
+              accel_bias_rw_mps2_rts=a["rrw_ug_rts"] * 1e-6 * _G0, **PIG_AIDING)
+    return dataclasses.replace(b, **kw)
+
+
+def initial_sigmas(ds: Datasheet, static_s: float, zero_offsets_removed: bool,
+                   base: InitialSigmas | None = None) -> InitialSigmas:
+    """Initial 1-sigma of the error state by the module's rule."""
+    g, a = ds.gyro, ds.accel
+    b = base or InitialSigmas()
+    T = max(float(static_s or 0.0), 0.0)
+    bi_g = g["bias_instability_deg_h"] * _DEG / 3600.0
+    if T > 0:
+        sg = math.hypot(g["arw_deg_rth"] * _DEG / 60.0 / math.sqrt(T), bi_g)
+    else:
+        sg = math.hypot(g["bias_turn_on_deg_h"] * _DEG / 3600.0, bi_g)
+    bi_a = a["bias_instability_ug"] * 1e-6 * _G0
+    if zero_offsets_removed and T > 0:
+        sa = math.hypot(a["vrw_ug_rthz"] * 1e-6 * _G0 / math.sqrt(T), bi_a)
+    else:
+        unmod = (a["misalignment_mrad"] * 1e-3 + a["scale_factor_ppm"] * 1e-6) * _G0
+        sa = math.hypot(math.hypot(a["bias_turn_on_mg"] * 1e-3 * _G0, unmod), bi_a)
+    tilt = math.hypot(b.attitude_rad[0], sa / _G0)
+    return dataclasses.replace(b, attitude_rad=(tilt, tilt, b.attitude_rad[2]), gyro_bias_radps=sg,
+                               accel_bias_mps2=sa)
+
+
+def clipping_mask(imu: dict, ds: Datasheet, fraction: float = 0.98) -> tuple[np.ndarray, np.ndarray]:
+    """(gyro_clipped, accel_clipped) per IMU sample: any axis at >= ``fraction`` of the range."""
+    g_lim = ds.gyro["range_deg_s"] * _DEG * fraction
+    a_lim = ds.accel["range_g"] * _G0 * fraction
+    gc = np.zeros(len(imu["time_s"]), bool)
+    ac = np.zeros(len(imu["time_s"]), bool)
+    for ax in "xyz":
+        if math.isfinite(g_lim):
+            gc |= np.abs(np.asarray(imu[f"gyro_{ax}_radps"], float)) >= g_lim
+        if math.isfinite(a_lim):
+            ac |= np.abs(np.asarray(imu[f"accel_{ax}_mps2"], float)) >= a_lim
+    return gc, ac
+
+
+def _run_lengths(mask: np.ndarray) -> np.ndarray:
+    """For each True sample, its 1-based position in the current run of True samples (else 0)."""
+    out = np.zeros(len(mask))
+    if not mask.any():
+        return out
+    idx = np.flatnonzero(mask)
+    starts = np.r_[True, np.diff(idx) > 1]
+    run_start = np.maximum.accumulate(np.where(starts, np.arange(len(idx)), 0))
+    out[idx] = np.arange(len(idx)) - run_start + 1
+    return out
+
+
+def clipping_variance(imu: dict, ds: Datasheet, k0: int, dec: int, n_ep: int) -> np.ndarray:
+    """(n_ep, 2) extra process-noise variance [attitude rad^2, velocity (m/s)^2] of each epoch from
+    its saturated samples (the interval ending at the epoch): sum over them of (range dt)^2 times
+    their position in the saturated run."""
+    t = np.asarray(imu["time_s"], float)
+    gc, ac = clipping_mask(imu, ds)
+    out = np.zeros((n_ep, 2))
+    if not (gc.any() or ac.any()):
+        return out
+    dt = np.diff(t, prepend=t[0])
+    g_lim = ds.gyro["range_deg_s"] * _DEG
+    a_lim = ds.accel["range_g"] * _G0
+    per = np.zeros((len(t), 2))
+    if gc.any() and math.isfinite(g_lim):
+        per[:, 0] = (g_lim * dt) ** 2 * _run_lengths(gc)
+    if ac.any() and math.isfinite(a_lim):
+        per[:, 1] = (a_lim * dt) ** 2 * _run_lengths(ac)
+    # epoch j (> 0) covers samples k0 + (j-1) dec + 1 .. k0 + j dec
+    c = np.vstack([np.zeros((1, 2)), np.cumsum(per, axis=0)])
+    ends = k0 + dec * np.arange(n_ep)
+    ends = np.minimum(ends, len(t) - 1)
+    tot = c[ends + 1]
+    out[1:] = tot[1:] - tot[:-1]
+    return out
