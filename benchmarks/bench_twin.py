@@ -1,19 +1,36 @@
-"""Twin speed benchmark: real-time factor and peak memory (one core), and length independence.
+"""Twin speed benchmark: the pybullet floor, the physics loop, the whole `simulate` command, before/after.
 
-    python benchmarks/bench_twin.py            # full: yang2012 loop at 1 m/s, full hilly-10km, 0.3 vs 10 km, dt sweep
-    python benchmarks/bench_twin.py --quick    # hilly-10km limited to 300 s of simulation, no dt sweep
+    python benchmarks/bench_twin.py --quick                       # yang2012 @ 1 m/s, hilly-10km head (300 s), 0.3 vs 10 km
+    python benchmarks/bench_twin.py --quick --before /tmp/twin-base   # ... and the same cases run by the code at
+                                                                  # /tmp/twin-base (a worktree of the base commit), interleaved
+    python benchmarks/bench_twin.py                               # + the physics-step sweep (odometer accuracy vs cost)
+    python benchmarks/bench_twin.py --only-sweep                  # only the sweep (updates twin.json)
 
-Each case runs in its own process (peak RSS is per case). The real-time factor (RTF) is simulated
-seconds per wall second of the physics loop (`Twin.run`); "total" adds the truth post-processing and
-file writing of `pigtwin simulate` (without the sensor logs, which are the sensors package's cost). Writes benchmarks/results/twin.json. Timings depend on the load
-of the machine: compare the ratios measured within one run (the length-independence ratio compares
-the same 240 m of identical straight pipe at the head of a 0.3 km and of the 10 km pipeline).
+Per case and code tree ("after" = this tree, "before" = --before DIR), in separate processes, alternating
+after/before per case so that a drift of the machine's load hits both:
+
+* **floor**: the same world (pipe window, pig, drive, the same trajectory) with pybullet's own work timed
+  alone: every ``stepSimulation`` call of the twin's run is timed (perf_counter around the call, no
+  other Python work inside the timed span), floor RTF = simulated s / sum of the step times. The
+  instrumented run also times its own loop, so ``frac_floor`` = step time / loop time is measured in
+  one process (robust to load drift). ``floor_static_us`` cross-checks with a bare loop of
+  stepSimulation calls on the same world after the run (pig coasting to rest at its last position).
+* **physics loop**: RTF of ``Twin.run`` (simulated s per wall s; "cpu" per CPU s of the process).
+* **whole command**: ``simulate_scenario`` with the sensor logs, as ``pigtwin simulate`` runs it, split
+  into setup (pipeline open), physics, truth (``make_truth``), sensors (``write_logs``) and files;
+  ``rtf_command`` divides by the wall time of the whole child process (interpreter start and imports
+  included). One untimed warm-up simulate per tree first fills numba's and Python's caches.
+
+Timings depend on the load of the 2-core machine (other jobs): compare the ratios measured within one
+run. The CPU model and the 1-min load average (before and after each case) are recorded with every
+figure. Writes benchmarks/results/twin.json.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import os
+import platform
 import subprocess
 import sys
 import time
@@ -23,84 +40,146 @@ ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results" / "twin.json"
 
 CHILD = r"""
-import json, resource, sys, time, tempfile
+import json, os, resource, sys, time, tempfile
+t_start = time.perf_counter()
+args = json.loads(sys.argv[1])
+sys.path.insert(0, args["root"])
 from dataclasses import replace
 from pathlib import Path
-sys.path.insert(0, {root!r})
-args = json.loads(sys.argv[1])
 from scenarios.spec import resolve_scenario
 from scenarios.simulate_cli import simulate_scenario
 from twin.run import open_pipeline
+load0 = os.getloadavg()[0]
 t0 = time.perf_counter()
 sc = resolve_scenario(args["scenario"])
 if args.get("pipeline"):
     sc = replace(sc, pipeline=args["pipeline"])
 if args.get("profile"):
     sc = replace(sc, drive=replace(sc.drive, profile=tuple(tuple(p) for p in args["profile"])))
-tw = {{}}
+tw = {}
 if args.get("max_time_s"):
     tw["max_time_s"] = args["max_time_s"]
 if args.get("physics_dt_s"):
     tw["physics_dt_s"] = args["physics_dt_s"]
-tw.update(args.get("twin") or {{}})
+tw.update(args.get("twin") or {})
 if args.get("static_s") is not None:
     sc = replace(sc, drive=replace(sc.drive, static_s=args["static_s"]))
 sc = replace(sc, twin=replace(sc.twin, **tw))
 pipe = open_pipeline(sc.pipeline)            # builds on-demand pipelines (setup, timed separately)
 t_setup = time.perf_counter() - t0
-import twin.run as tr
-captured = {{}}
-orig = tr.run_twin
-def spy(*a, **k):
-    r = orig(*a, **k)
-    captured["res"] = r
-    return r
-tr.run_twin = spy
-with tempfile.TemporaryDirectory() as d:
-    t1 = time.perf_counter()
-    c1 = time.process_time()
-    summ = simulate_scenario(sc, Path(d) / "out", log=lambda *a: None, sensor_logs=False)
-    t_total = time.perf_counter() - t1
-    cpu_total = time.process_time() - c1
-res = captured["res"]
-sim_s = res.steps * sc.twin.physics_dt_s
-out = dict(case=args["name"], scenario=sc.id, pipeline_length_m=pipe.cl.length_m, status=summ["status"],
-           final_arclength_m=summ["final_arclength_m"], sim_time_s=sim_s, physics_dt_s=sc.twin.physics_dt_s,
-           steps=res.steps, wall_physics_s=res.wall_s, rtf_physics=sim_s / res.wall_s,
-           cpu_physics_s=res.info["cpu_s"], rtf_physics_cpu=sim_s / res.info["cpu_s"],
-           wall_total_s=t_total, rtf_total=sim_s / t_total, cpu_total_s=cpu_total, rtf_total_cpu=sim_s / cpu_total, us_per_step=1e6 * res.wall_s / res.steps,
-           wall_per_sim_s=res.wall_s / sim_s, setup_s=t_setup, n_sections=len(pipe.sections),
-           max_sections_loaded=res.info["max_sections_loaded"],
-           peak_rss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)
-if args.get("wheel_check"):
-    import numpy as np
-    from twin.truth import make_truth
-    truth, ev, slips, diag = make_truth(res, pipe.cl, sc.pig, sc.twin, pipe.bore_inscribed_m)
-    sw, D, R = diag["s_wheel_phys"], diag["dist_phys"], diag["rolled_phys"]
-    cl = pipe.cl; fz = cl.friction_zones
-    edges = np.cumsum([0.0] + [g.length_m for g in cl.spec.segments]); worst = 0.0
-    for g, a, b in zip(cl.spec.segments, edges[:-1], edges[1:]):
-        if g.kind != "straight" or b - a < 8.0:
-            continue
-        for x, y in ((a + 1.5, min(b - 1.5, fz["s_start_m"][0] - 1)), (max(a + 1.5, fz["s_end_m"][0] + 1), b - 1.5)):
-            if y - x < 3.0:
+out = dict(case=args["name"], tree=args.get("tree", "after"), scenario=sc.id, pipeline_length_m=pipe.cl.length_m,
+           physics_dt_s=sc.twin.physics_dt_s, n_sections=len(pipe.sections), setup_s=t_setup, load_start=load0)
+if args.get("floor"):
+    # the same run with every stepSimulation call timed: the pybullet floor of this world and trajectory
+    import pybullet
+    from twin.world import Twin
+    orig = pybullet.stepSimulation
+    acc = [0.0, 0]
+    pc = time.perf_counter
+    def timed(*a, **k):
+        t = pc()
+        orig(*a, **k)
+        acc[0] += pc() - t
+        acc[1] += 1
+    tw_ = Twin(pipe.cl, pipe.sections, sc.pig, sc.twin, sc.drive, sc.seed, pipe.bore_inscribed_m)
+    pybullet.stepSimulation = timed
+    try:
+        t1 = pc()
+        res = tw_.run()
+        loop_all = pc() - t1          # settle + recorded loop, the same span as the timed steps
+    finally:
+        pybullet.stepSimulation = orig
+    n_static = 2000
+    t1 = pc()
+    for _ in range(n_static):
+        orig(physicsClientId=tw_.c)
+    static = pc() - t1
+    tw_.close()
+    sim_s = res.steps * sc.twin.physics_dt_s
+    out.update(status=res.status, sim_time_s=sim_s, steps=res.steps, step_calls=acc[1],
+               floor_step_us=1e6 * acc[0] / acc[1], floor_rtf=sc.twin.physics_dt_s * acc[1] / acc[0],
+               instr_loop_us=1e6 * loop_all / acc[1], frac_floor=acc[0] / loop_all,
+               floor_static_us=1e6 * static / n_static)
+else:
+    import twin.run as tr
+    import twin.truth as tt
+    import scenarios.simulate_cli as scli
+    captured = {"truth_s": 0.0, "sensors_s": 0.0}
+    orig_run, orig_truth, orig_logs = tr.run_twin, tt.make_truth, scli._write_logs
+    def spy_run(*a, **k):
+        r = orig_run(*a, **k)
+        captured["res"] = r
+        return r
+    def spy_truth(*a, **k):
+        t = time.perf_counter()
+        r = orig_truth(*a, **k)
+        captured["truth_s"] += time.perf_counter() - t
+        return r
+    def spy_logs(*a, **k):
+        t = time.perf_counter()
+        r = orig_logs(*a, **k)
+        captured["sensors_s"] += time.perf_counter() - t
+        return r
+    tr.run_twin, tt.make_truth, scli._write_logs = spy_run, spy_truth, spy_logs
+    with tempfile.TemporaryDirectory() as d:
+        t1 = time.perf_counter()
+        c1 = time.process_time()
+        summ = simulate_scenario(sc, Path(d) / "out", log=lambda *a: None, sensor_logs=not args.get("no_sensors"))
+        t_total = time.perf_counter() - t1
+        cpu_total = time.process_time() - c1
+        if args.get("save_truth"):
+            import shutil
+            shutil.copyfile(Path(d) / "out" / "truth.parquet", args["save_truth"])
+    res = captured["res"]
+    sim_s = res.steps * sc.twin.physics_dt_s
+    files_s = t_total - res.wall_s - captured["truth_s"] - captured["sensors_s"]
+    out.update(status=summ["status"], final_arclength_m=summ["final_arclength_m"], sim_time_s=sim_s, steps=res.steps,
+               wall_physics_s=res.wall_s, rtf_physics=sim_s / res.wall_s, cpu_physics_s=res.info["cpu_s"],
+               rtf_physics_cpu=sim_s / res.info["cpu_s"], us_per_step=1e6 * res.wall_s / res.steps,
+               us_per_step_cpu=1e6 * res.info["cpu_s"] / res.steps,
+               truth_s=captured["truth_s"], sensors_s=captured["sensors_s"], files_s=files_s,
+               wall_simulate_s=t_total, rtf_simulate=sim_s / t_total, cpu_simulate_s=cpu_total,
+               max_sections_loaded=res.info["max_sections_loaded"],
+               peak_rss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)
+    if args.get("wheel_check"):
+        import numpy as np
+        truth, ev, slips, diag = orig_truth(res, pipe.cl, sc.pig, sc.twin, pipe.bore_inscribed_m)
+        sw, D, R = diag["s_wheel_phys"], diag["dist_phys"], diag["rolled_phys"]
+        cl = pipe.cl; fz = cl.friction_zones
+        edges = np.cumsum([0.0] + [g.length_m for g in cl.spec.segments]); worst = 0.0
+        for g, a, b in zip(cl.spec.segments, edges[:-1], edges[1:]):
+            if g.kind != "straight" or b - a < 8.0:
                 continue
-            i, j = np.searchsorted(sw, [x, y])
-            if j < len(sw) and sw[i] >= sc.twin.start_s_m + 1.0:
-                worst = max(worst, abs((R[j] - R[i]) / (D[j] - D[i]) - 1.0))
-    out["wheel_straight_worst_err"] = worst
+            for x, y in ((a + 1.5, min(b - 1.5, fz["s_start_m"][0] - 1)), (max(a + 1.5, fz["s_end_m"][0] + 1), b - 1.5)):
+                if y - x < 3.0:
+                    continue
+                i, j = np.searchsorted(sw, [x, y])
+                if j < len(sw) and sw[i] >= sc.twin.start_s_m + 1.0:
+                    worst = max(worst, abs((R[j] - R[i]) / (D[j] - D[i]) - 1.0))
+        out["wheel_straight_worst_err"] = worst
+out["load_end"] = os.getloadavg()[0]
+out["child_in_process_s"] = time.perf_counter() - t_start
 print("RESULT " + json.dumps(out))
 """
 
 
-def run_case(**args) -> dict:
-    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
-    code = CHILD.format(root=str(ROOT))
-    p = subprocess.run([sys.executable, "-c", code, json.dumps(args)], capture_output=True, text=True, env=env)
+def run_case(root: Path | None = None, tree: str = "after", **args) -> dict:
+    root = Path(root or ROOT)
+    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1",
+               NUMBA_NUM_THREADS="1", PYTHONPATH=str(root))
+    args = dict(args, root=str(root), tree=tree)
+    t0 = time.perf_counter()
+    p = subprocess.run([sys.executable, "-c", CHILD, json.dumps(args)], capture_output=True, text=True, env=env,
+                       cwd=str(root))
+    wall = time.perf_counter() - t0
     for line in p.stdout.splitlines():
         if line.startswith("RESULT "):
-            return json.loads(line[7:])
-    raise RuntimeError(f"case {args['name']} failed:\n{p.stdout[-2000:]}\n{p.stderr[-4000:]}")
+            r = json.loads(line[7:])
+            r["process_wall_s"] = wall
+            if "wall_simulate_s" in r:
+                r["rtf_command"] = r["sim_time_s"] / wall
+            return r
+    raise RuntimeError(f"case {args['name']} ({tree}) failed:\n{p.stdout[-2000:]}\n{p.stderr[-4000:]}")
 
 
 def straight_spec(tmp: Path, length_m: float) -> Path:
@@ -118,10 +197,65 @@ def straight_spec(tmp: Path, length_m: float) -> Path:
     return p
 
 
+def machine() -> dict:
+    model = platform.processor() or ""
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
+        for line in out.splitlines():
+            if line.startswith("Model name:"):
+                model = line.split(":", 1)[1].strip()
+            if line.startswith("Hypervisor vendor:"):
+                model += f" ({line.split(':', 1)[1].strip()} guest)"
+    except OSError:
+        pass
+    try:
+        import pybullet  # noqa: F401  (version from the package metadata)
+        from importlib.metadata import version
+
+        pbv = version("pybullet")
+    except Exception:
+        pbv = "?"
+    return {"cpu_model": model, "cpus": os.cpu_count(), "python": platform.python_version(), "pybullet": pbv,
+            "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+
+
+def compare_truth(a_path, b_path) -> dict:
+    """Truth of two runs of one scenario (before/after): final arclength and pose differences."""
+    import numpy as np
+
+    from navcore.rotations import quat_conj, quat_multiply
+    from navcore.schema import read_table
+
+    a, b = read_table(a_path, "truth"), read_table(b_path, "truth")
+    n = min(len(a["time_s"]), len(b["time_s"]))
+    out = {"n_samples": [len(a["time_s"]), len(b["time_s"])], "t_end_s": [float(a["time_s"][-1]), float(b["time_s"][-1])],
+           "arclength_end_m": [float(a["arclength_m"][-1]), float(b["arclength_m"][-1])],
+           "wheel_rolled_end_m": [float(a["wheel_rolled_m"][-1]), float(b["wheel_rolled_m"][-1])],
+           "bit_identical": bool(n == len(a["time_s"]) == len(b["time_s"]) and all(
+               np.array_equal(np.asarray(a[k]), np.asarray(b[k])) for k in a if k in b))}
+    P = np.c_[a["pos_e_m"][:n] - b["pos_e_m"][:n], a["pos_n_m"][:n] - b["pos_n_m"][:n], a["pos_u_m"][:n] - b["pos_u_m"][:n]]
+    qa = np.c_[a["q_x"][:n], a["q_y"][:n], a["q_z"][:n], a["q_w"][:n]]
+    qb = np.c_[b["q_x"][:n], b["q_y"][:n], b["q_z"][:n], b["q_w"][:n]]
+    dq = quat_multiply(quat_conj(qa), qb)           # rotation from a to b; angle = 2 atan2(|vec|, |w|)
+    ang = np.degrees(2.0 * np.arctan2(np.linalg.norm(dq[:, :3], axis=1), np.abs(dq[:, 3])))
+    dpos = np.linalg.norm(P, axis=1)
+    out.update(max_pos_diff_m=float(dpos.max()), max_att_diff_deg=float(ang.max()),
+               max_arclength_diff_m=float(np.max(np.abs(a["arclength_m"][:n] - b["arclength_m"][:n]))),
+               frac_samples_pos_over_1cm=float(np.mean(dpos > 0.01)),
+               frac_samples_att_over_0p1deg=float(np.mean(ang > 0.1)))
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--quick", action="store_true", help="hilly-10km limited to 300 s of simulation; no dt sweep")
+    ap.add_argument("--quick", action="store_true", help="no physics-step sweep")
     ap.add_argument("--only-sweep", action="store_true", help="only the physics-step sweep (updates twin.json)")
+    ap.add_argument("--before", type=Path, default=None,
+                    help="a tree of the base code (git worktree add /tmp/twin-base 84b1dd6): same cases, interleaved")
+    ap.add_argument("--hilly-s", type=float, default=300.0, help="simulated seconds of the hilly-10km head (0 = whole line)")
+    ap.add_argument("--no-truth-compare", action="store_true", help="skip the before/after truth comparison")
+    ap.add_argument("--truth-only", metavar="SCENARIO", default=None,
+                    help="only run SCENARIO (as released) in both trees (needs --before) and compare the truth")
     a = ap.parse_args(argv)
     import tempfile
 
@@ -131,38 +265,99 @@ def main(argv=None) -> int:
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     if a.only_sweep:
         sweep = dt_sweep()
-        _print(sweep)
+        _print_sweep(sweep)
         old = json.loads(RESULTS.read_text()) if RESULTS.is_file() else {}
         old["dt_sweep"] = sweep
         write_json_atomic(RESULTS, old)
         print(f"updated {RESULTS} (dt_sweep)")
         return 0
-    cases = []
+    trees = [("after", ROOT)] + ([("before", a.before.resolve())] if a.before else [])
+    if a.truth_only:
+        if not a.before:
+            ap.error("--truth-only needs --before")
+        with tempfile.TemporaryDirectory() as tmp:
+            for name, root in trees:
+                r = run_case(root, name, name=a.truth_only, scenario=a.truth_only,
+                             save_truth=str(Path(tmp) / f"truth_{name}.parquet"))
+                print(f"{name}: {r['status']} at s = {r['final_arclength_m']:.4f} m, t = {r['sim_time_s']:.1f} s, "
+                      f"physics RTF {r['rtf_physics']:.1f} (load {r['load_end']:.2f})")
+            cmp = compare_truth(Path(tmp) / "truth_before.parquet", Path(tmp) / "truth_after.parquet")
+        print(json.dumps(cmp, indent=1))
+        return 0
     t0 = time.time()
+    mach = machine()
+    print(f"CPU {mach['cpu_model']}, {mach['cpus']} cpus; pybullet {mach['pybullet']}; load {os.getloadavg()}")
+    rows = []
+    truth_cmp = None
     with tempfile.TemporaryDirectory() as tmp:
-        short = straight_spec(Path(tmp), 300.0)
+        tmp = Path(tmp)
+        for name, root in trees:                  # untimed warm-up: numba / bytecode caches of each tree
+            run_case(root, name, name="warm-up", scenario="yang2012-track-v1", max_time_s=2.0, static_s=1.0)
         one_mps = [[0.0, 1.0]]
-        cases.append(run_case(name="yang2012-track-v1 @ 1 m/s", scenario="yang2012-track-v1", profile=one_mps))
-        cases.append(run_case(name="hilly-10km-v1" + (" (first 300 s)" if a.quick else ""), scenario="hilly-10km-v1",
-                              max_time_s=300.0 if a.quick else None))
-        # length independence: the same 120 s (240 m of straight at 2 m/s) on a 0.3 km and on the 10 km line
-        c_short = run_case(name="0.3 km straight, 120 s @ 2 m/s", scenario="hilly-10km-v1", pipeline=str(short),
-                           max_time_s=120.0)
-        c_long = run_case(name="10 km hilly head, 120 s @ 2 m/s", scenario="hilly-10km-v1", max_time_s=120.0)
-        cases += [c_short, c_long]
+        cases = [dict(name="yang2012-track-v1 @ 1 m/s", scenario="yang2012-track-v1", profile=one_mps),
+                 dict(name="hilly-10km-v1" + (f" (first {a.hilly_s:g} s)" if a.hilly_s > 0 else ""),
+                      scenario="hilly-10km-v1", max_time_s=a.hilly_s if a.hilly_s > 0 else None)]
+        for i, case in enumerate(cases):
+            order = trees if i % 2 == 0 else trees[::-1]
+            for name, root in order:
+                extra = {}
+                if i == 0 and len(trees) > 1 and not a.no_truth_compare:
+                    extra["save_truth"] = str(tmp / f"truth_{name}.parquet")
+                rows.append(run_case(root, name, **case, **extra))
+                rows.append(run_case(root, name, floor=True, **case))
+        if len(trees) > 1 and not a.no_truth_compare:
+            truth_cmp = compare_truth(tmp / "truth_before.parquet", tmp / "truth_after.parquet")
+        # length independence (this tree): the same 120 s (240 m of straight at 2 m/s) on a 0.3 km and the 10 km line
+        short = straight_spec(tmp, 300.0)
+        c_short = run_case(ROOT, "after", name="0.3 km straight, 120 s @ 2 m/s", scenario="hilly-10km-v1",
+                           pipeline=str(short), max_time_s=120.0, no_sensors=True)
+        c_long = run_case(ROOT, "after", name="10 km hilly head, 120 s @ 2 m/s", scenario="hilly-10km-v1",
+                          max_time_s=120.0, no_sensors=True)
     sweep = [] if a.quick else dt_sweep()
     ratio = c_long["cpu_physics_s"] / c_short["cpu_physics_s"]      # same simulated duration
-    _print(cases + sweep)
-    print("\nRTF wall = simulated s per wall s of the physics loop; RTF cpu = per CPU s of this process (one core;"
-          " the fair number when the 2 cores are shared); tot cpu = including truth + files; us/step = CPU")
-    print(f"time per simulated second, 10 km / 0.3 km (same local pipe, CPU time): {ratio:.3f}")
-    print(f"target: RTF >= 20 at the default dt with wheel and pendulums; ratio ~ 1. "
-          f"Load during the run: {os.getloadavg()[0]:.2f} (1-min load average, 2 cores shared)")
-    write_json_atomic(RESULTS, {"cases": cases, "dt_sweep": sweep, "length_ratio_10km_over_0p3km": ratio,
-                                "quick": a.quick, "loadavg_1min_end": os.getloadavg()[0],
-                                "bench_wall_s": time.time() - t0})
+    table = summarize(rows)
+    _print(table)
+    print(f"\ntime per simulated second, 10 km / 0.3 km (same local pipe, CPU time): {ratio:.3f}")
+    if truth_cmp:
+        print("truth before/after (yang2012-track-v1 @ 1 m/s): " + json.dumps(truth_cmp))
+    if sweep:
+        _print_sweep(sweep)
+    print(f"target: RTF >= 20 (physics loop) and >= 15 (whole command) on an idle machine of this kind; "
+          f"load now {os.getloadavg()[0]:.2f} (1-min, 2 cores shared)")
+    write_json_atomic(RESULTS, {"machine": mach, "summary": table, "runs": rows, "truth_before_after": truth_cmp,
+                                "length_cases": [c_short, c_long], "length_ratio_10km_over_0p3km": ratio,
+                                "dt_sweep": sweep, "quick": a.quick, "before_tree": str(a.before) if a.before else None,
+                                "loadavg_1min_end": os.getloadavg()[0], "bench_wall_s": time.time() - t0})
     print(f"wrote {RESULTS}")
     return 0
+
+
+def summarize(rows) -> list[dict]:
+    """One row per (case, tree): the simulate run and the floor run merged."""
+    out = {}
+    for r in rows:
+        key = (r["case"], r["tree"])
+        d = out.setdefault(key, {"case": r["case"], "tree": r["tree"], "loads": []})
+        d["loads"] += [r["load_start"], r["load_end"]]
+        if "floor_rtf" in r:
+            d.update(floor_rtf=r["floor_rtf"], floor_step_us=r["floor_step_us"], frac_floor=r["frac_floor"],
+                     floor_static_us=r["floor_static_us"])
+        else:
+            d.update({k: r[k] for k in ("sim_time_s", "status", "final_arclength_m", "rtf_physics", "rtf_physics_cpu",
+                                        "us_per_step", "us_per_step_cpu", "rtf_simulate", "rtf_command",
+                                        "setup_s", "wall_physics_s", "truth_s", "sensors_s", "files_s",
+                                        "wall_simulate_s", "process_wall_s", "peak_rss_mb")})
+    res = list(out.values())
+    for d in res:
+        d["load_max"] = max(d.pop("loads"))
+        if "floor_rtf" in d and "rtf_physics" in d:
+            d["rtf_over_floor"] = d["rtf_physics"] / d["floor_rtf"]     # across the two processes
+        base = out.get((d["case"], "before"))
+        if d["tree"] == "after" and base is not None and "rtf_physics" in base:
+            d["speedup_physics"] = d["rtf_physics"] / base["rtf_physics"]
+            d["speedup_physics_cpu"] = d["rtf_physics_cpu"] / base["rtf_physics_cpu"]
+            d["speedup_command"] = d["rtf_command"] / base["rtf_command"]
+    return res
 
 
 def dt_sweep() -> list[dict]:
@@ -170,24 +365,39 @@ def dt_sweep() -> list[dict]:
     out = []
     for dt in (1 / 240, 1 / 360, 1 / 500):
         out.append(run_case(name=f"bends-v1 @ 3 m/s, dt=1/{round(1 / dt)}", scenario="bends-v1-3mps-v1",
-                            physics_dt_s=dt, wheel_check=True))
+                            physics_dt_s=dt, wheel_check=True, no_sensors=True))
         out.append(run_case(name=f"bends-v1 45deg straight @ 0.5, dt=1/{round(1 / dt)}",
                             scenario="bends-v1-0p5mps-v1", physics_dt_s=dt, wheel_check=True, max_time_s=32.0,
-                            twin={"start_s_m": 163.0}, static_s=0.5))
+                            twin={"start_s_m": 163.0}, static_s=0.5, no_sensors=True))
     return out
 
 
-def _print(cases) -> None:
-    hdr = (f"{'case':44s} {'len km':>7s} {'status':>8s} {'sim s':>7s} {'RTF wall':>8s} {'RTF cpu':>8s} "
-           f"{'tot cpu':>8s} {'us/step':>8s} {'secs':>5s} {'peak MB':>8s}")
+def _print(table) -> None:
+    hdr = (f"{'case':34s} {'tree':>6s} {'sim s':>6s} {'floor':>6s} {'loop':>6s} {'cpu':>6s} {'frac':>5s} "
+           f"{'us/st':>6s} {'fl us':>6s} {'simul':>6s} {'cmd':>6s} {'truth':>6s} {'sens':>6s} {'files':>6s} "
+           f"{'x phys':>6s} {'x cmd':>6s} {'load':>5s}")
     print(hdr)
     print("-" * len(hdr))
-    for c in cases:
-        print(f"{c['case']:44s} {c['pipeline_length_m'] / 1000:7.2f} {c['status']:>8s} {c['sim_time_s']:7.1f} "
-              f"{c['rtf_physics']:8.1f} {c['rtf_physics_cpu']:8.1f} {c['rtf_total_cpu']:8.1f} "
-              f"{1e6 * c['cpu_physics_s'] / c['steps']:8.0f} {c['max_sections_loaded']:5d} "
-              f"{c['peak_rss_mb']:8.0f}" + (f"  wheel err {100 * c['wheel_straight_worst_err']:.2f} %"
-                                             if "wheel_straight_worst_err" in c else ""))
+    for d in table:
+        g = d.get
+        print(f"{d['case'][:34]:34s} {d['tree']:>6s} {g('sim_time_s', 0):6.0f} {g('floor_rtf', 0):6.1f} "
+              f"{g('rtf_physics', 0):6.1f} {g('rtf_physics_cpu', 0):6.1f} {g('frac_floor', 0):5.2f} "
+              f"{g('us_per_step', 0):6.0f} {g('floor_step_us', 0):6.0f} {g('rtf_simulate', 0):6.1f} "
+              f"{g('rtf_command', 0):6.1f} {g('truth_s', 0):6.1f} {g('sensors_s', 0):6.1f} {g('files_s', 0):6.1f} "
+              f"{g('speedup_physics', float('nan')):6.2f} {g('speedup_command', float('nan')):6.2f} "
+              f"{d['load_max']:5.2f}")
+    print("floor = RTF of the twin's own stepSimulation calls alone (same world, same trajectory); loop/cpu = RTF of"
+          " Twin.run per wall/CPU s; frac = step time / loop time (one process); us/st, fl us = wall us per step of"
+          " the loop / of stepSimulation; simul = RTF of simulate_scenario (physics + truth + sensors + files),"
+          " cmd = per wall s of the whole process; truth/sens/files in s; x = after/before RTF; load = max 1-min"
+          " load average seen during the case")
+
+
+def _print_sweep(sweep) -> None:
+    print(f"\n{'sweep case':48s} {'status':>8s} {'RTF':>6s} {'us/step':>8s} {'wheel err':>9s}")
+    for c in sweep:
+        print(f"{c['case']:48s} {c['status']:>8s} {c['rtf_physics']:6.1f} {c['us_per_step']:8.0f} "
+              f"{100 * c.get('wheel_straight_worst_err', float('nan')):8.2f}%")
 
 
 if __name__ == "__main__":

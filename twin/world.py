@@ -7,8 +7,14 @@ What is stepped and what collides (the cost model, see benchmarks/bench_twin.py)
   pipeline length;
 * the pig collides with the wall through three spheres only (two cups, the odometer wheel); the body
   tube has no collision shape (its bend clearance is checked geometrically before the run);
-* per physics step the Python side makes six pybullet calls (pose, velocity, joint states, drive
-  force, joint torques, step) and appends one row to a preallocated float64 block.
+* per physics step the Python side makes seven pybullet calls (pose, velocity, joint states, drive
+  force, joint torques, roll torque, step; positional arguments) and appends one row to a flat list that
+  becomes a float64 block every 8192 steps; the arclength monitor (pure-float centreline queries) runs
+  every ``monitor_every_s``. The drive target on an arclength-basis profile is re-evaluated only when
+  the monitored arclength changes (it is a function of that arclength alone). Measured split
+  (benchmarks/bench_twin.py): ~75 % of the loop is pybullet's ``stepSimulation`` itself (about 40 %
+  of it sphere-triangle collision of the cups against the bore mesh, 55 % the multibody contact
+  solver), ~15 % the other pybullet calls, ~10 % Python arithmetic.
 
 The drive is a differential-pressure model: the force of the product on the pig's cups, along the
 pig axis, ``F = clip(Kp (v_cmd - v) + I, 0, F_max) (1 + noise)`` with ``dI/dt = Ki (v_cmd - v)``
@@ -22,6 +28,7 @@ from __future__ import annotations
 import math
 import os
 import tempfile
+from bisect import bisect_right
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -72,8 +79,6 @@ class _Profile:
         self.basis = drive.basis
 
     def __call__(self, t, s):
-        from bisect import bisect_right
-
         x = t if self.basis == "t" else s
         xs, vs = self.x, self.v
         if x <= xs[0]:
@@ -207,13 +212,23 @@ class Twin:
         mon_every = max(1, int(round(cfg.monitor_every_s / dt)))
         stuck_steps = int(math.ceil(cfg.stuck_timeout_s / dt))
         max_steps = int(cfg.max_time_s / dt) if cfg.max_time_s > 0 else None
+        k_stop = max_steps if max_steps is not None else 1 << 62
         k_arm, c_arm, pre = pig.arm_spring_nmprad, pig.arm_damping_nmsprad, pig.arm_preload_nm
         c_pend = pig.pendulum_damping_nmsprad
-        kp = 0.0 if drv.creep else drv.gain_n_per_mps
-        ki = drv.creep_gas_stiffness_n_per_m if drv.creep else 2.0 * drv.gain_n_per_mps
+        creep = drv.creep
+        kp = 0.0 if creep else drv.gain_n_per_mps
+        ki = drv.creep_gas_stiffness_n_per_m if creep else 2.0 * drv.gain_n_per_mps
         fmax = drv.max_force_n
+        bleed = 2.0 * fmax * dt
+        breakaway = drv.creep_breakaway_n
+        static_s = drv.static_s
+        up_step = drv.launch_accel_mps2 * dt      # the slew per step (the same product as inline)
+        down_step = drv.decel_mps2 * dt
         k_roll, c_roll = pig.roll_stiffness_nmprad, pig.roll_damping_nmsprad
+        roll_on = k_roll > 0.0 or c_roll > 0.0
         stops = [[st, None] for st in drv.stops]   # [Stop, t_started]
+        s_basis = prof.basis != "t"               # the target then depends on s only, which changes at monitor steps
+        tgt_s, tgt_v = None, 0.0
         tau_noise = 0.2
         a_noise = math.exp(-cfg.monitor_every_s / tau_noise)
         b_noise = drv.pressure_noise_frac * math.sqrt(1 - a_noise * a_noise)
@@ -232,11 +247,15 @@ class Twin:
         stall_t0 = None
         s_best, t_best = s, 0.0                  # no-progress guard (a pig that oscillates without advancing)
         no_progress_s = max(4.0 * cfg.stuck_timeout_s, 20.0)
-        stuck_latch = drv.creep
+        stuck_latch = creep
         joints = [0, 1, 2, 3]
         tq_joints = [0, 1, 2, 3]
         drag = pig.wheel_bearing_drag_nm
-        tanh = math.tanh
+        r_lim = self.r_bore + 0.01
+        tanh, atan2, isfinite = math.tanh, math.atan2, math.isfinite
+        # per physics step: 3 state reads, drive force, joint torques, roll torque, step (positional
+        # arguments: pybullet parses keywords ~0.4 us slower per call); the arithmetic is the same
+        # expressions in the same order as before, so the trajectory is bit-identical
         getpose, getvel, getjs = p.getBasePositionAndOrientation, p.getBaseVelocity, p.getJointStates
         applyF, setM, step, applyT = p.applyExternalForce, p.setJointMotorControlArray, p.stepSimulation, p.applyExternalTorque
         WF, TQ = p.WORLD_FRAME, p.TORQUE_CONTROL
@@ -245,24 +264,27 @@ class Twin:
         # pre-roll (not recorded): cups, arm and pendulums settle under gravity, drive off, so that the
         # log starts at rest (the sensors' zero-offset segment); settle_s = 0 starts from the placed pose
         for _ in range(int(round(cfg.settle_s / dt))):
-            js = getjs(b, joints, physicsClientId=c)
-            setM(b, tq_joints, TQ, forces=[pre - k_arm * js[0][0] - c_arm * js[0][1], -drag * tanh(2.0 * js[1][1]),
-                                            -c_pend * js[2][1], -c_pend * js[3][1]], physicsClientId=c)
-            if k_roll > 0.0 or c_roll > 0.0:
-                pos, orn = getpose(b, physicsClientId=c)
-                lin, ang = getvel(b, physicsClientId=c)
+            j0, j1, j2, j3 = getjs(b, joints, c)
+            setM(b, tq_joints, TQ, forces=[pre - k_arm * j0[0] - c_arm * j0[1], -drag * tanh(2.0 * j1[1]),
+                                            -c_pend * j2[1], -c_pend * j3[1]], physicsClientId=c)
+            if roll_on:
+                pos, orn = getpose(b, c)
+                lin, ang = getvel(b, c)
                 x0, x1, x2, x3 = orn
-                bx = (1 - 2 * (x1 * x1 + x2 * x2), 2 * (x0 * x1 + x2 * x3), 2 * (x0 * x2 - x1 * x3))
-                roll = math.atan2(2 * (x1 * x2 + x0 * x3), 1 - 2 * (x0 * x0 + x1 * x1))
-                tr = -k_roll * roll - c_roll * (bx[0] * ang[0] + bx[1] * ang[1] + bx[2] * ang[2])
-                applyT(b, -1, (tr * bx[0], tr * bx[1], tr * bx[2]), WF, physicsClientId=c)
-            step(physicsClientId=c)
+                bx0, bx1, bx2 = 1 - 2 * (x1 * x1 + x2 * x2), 2 * (x0 * x1 + x2 * x3), 2 * (x0 * x2 - x1 * x3)
+                roll = atan2(2 * (x1 * x2 + x0 * x3), 1 - 2 * (x0 * x0 + x1 * x1))
+                tr = -k_roll * roll - c_roll * (bx0 * ang[0] + bx1 * ang[1] + bx2 * ang[2])
+                applyT(b, -1, (tr * bx0, tr * bx1, tr * bx2), WF, c)
+            step(c)
         k = 0
-        pos, orn = getpose(b, physicsClientId=c)
+        mon_left = mon_every                     # steps to the next monitor (k % mon_every == 0)
+        win_left = 5                             # monitors to the next window update (k % (5 mon_every) == 0)
+        pos, orn = getpose(b, c)
+        force = 0.0
         while True:
             t = k * dt
-            lin, ang = getvel(b, physicsClientId=c)
-            js = getjs(b, joints, physicsClientId=c)
+            lin, ang = getvel(b, c)
+            js = getjs(b, joints, c)
             if row == BLOCK:
                 blocks.append(np.array(buf, dtype=np.float64).reshape(BLOCK, NCOL))
                 buf = []
@@ -270,114 +292,122 @@ class Twin:
             j0, j1, j2, j3 = js
             x0, x1, x2, x3 = orn
             # body x axis in world (first column of C_nb)
-            bx = (1 - 2 * (x1 * x1 + x2 * x2), 2 * (x0 * x1 + x2 * x3), 2 * (x0 * x2 - x1 * x3))
-            v_fwd = bx[0] * lin[0] + bx[1] * lin[1] + bx[2] * lin[2]
+            bx0, bx1, bx2 = 1 - 2 * (x1 * x1 + x2 * x2), 2 * (x0 * x1 + x2 * x3), 2 * (x0 * x2 - x1 * x3)
+            v_fwd = bx0 * lin[0] + bx1 * lin[1] + bx2 * lin[2]
             # ---- commanded speed
-            if t < drv.static_s:
+            if t < static_s:
                 target = 0.0
             else:
-                target = prof(t - drv.static_s, s)
-                for st in stops:
-                    spec, t_on = st
-                    if t_on is None and ((spec.at_t_s is not None and t >= spec.at_t_s) or
-                                         (spec.at_s_m is not None and s >= spec.at_s_m)):
-                        st[1] = t_on = t
-                        events.append({"time_s": t, "event": "stop_commanded", "arclength_m": s,
-                                       "value": spec.duration_s, "detail": f"commanded stop for {spec.duration_s:g} s"})
-                    if t_on is not None and t < t_on + spec.duration_s:
-                        target = 0.0
+                if s_basis:
+                    if s != tgt_s:
+                        tgt_s, tgt_v = s, prof(t - static_s, s)
+                    target = tgt_v
+                else:
+                    target = prof(t - static_s, s)
+                if stops:
+                    for st in stops:
+                        spec, t_on = st
+                        if t_on is None and ((spec.at_t_s is not None and t >= spec.at_t_s) or
+                                             (spec.at_s_m is not None and s >= spec.at_s_m)):
+                            st[1] = t_on = t
+                            events.append({"time_s": t, "event": "stop_commanded", "arclength_m": s,
+                                           "value": spec.duration_s,
+                                           "detail": f"commanded stop for {spec.duration_s:g} s"})
+                        if t_on is not None and t < t_on + spec.duration_s:
+                            target = 0.0
             if target > v_cmd:
-                v_cmd = min(target, v_cmd + drv.launch_accel_mps2 * dt)
+                v_cmd = min(target, v_cmd + up_step)
             else:
-                v_cmd = max(target, v_cmd - drv.decel_mps2 * dt)
-            # ---- drive force
-            if t < drv.static_s:
+                v_cmd = max(target, v_cmd - down_step)
+            if t < static_s:
                 force = 0.0
             else:
+                # ---- drive force
                 e = v_cmd - v_fwd
                 integ = min(max(integ + ki * e * dt, 0.0), fmax)
-                if v_cmd <= 0.0 and not drv.creep:
-                    integ = max(integ - 2.0 * fmax * dt, 0.0)     # flow stopped: pressure bleeds off
+                if v_cmd <= 0.0 and not creep:
+                    integ = max(integ - bleed, 0.0)     # flow stopped: pressure bleeds off
                 force = min(max(kp * e + integ, 0.0), fmax) * (1.0 + noise)
-                if drv.creep:
-                    if stuck_latch and force > drv.creep_breakaway_n:
+                if creep:
+                    if stuck_latch and force > breakaway:
                         stuck_latch = False
                     elif not stuck_latch and abs(v_fwd) < 0.005:
                         stuck_latch = True
                     if stuck_latch:
                         force = 0.0          # held by static friction (breakaway not reached)
                 if force > 0.0:
-                    applyF(b, -1, (force * bx[0], force * bx[1], force * bx[2]), pos, WF, physicsClientId=c)
-            # ---- joint torques: arm spring, pendulum damping
-            qa, wa = js[0][0], js[0][1]
-            setM(b, tq_joints, TQ, forces=[pre - k_arm * qa - c_arm * wa, -drag * tanh(2.0 * js[1][1]),
-                                            -c_pend * js[2][1], -c_pend * js[3][1]],
-                 physicsClientId=c)
-            if k_roll > 0.0 or c_roll > 0.0:
+                    applyF(b, -1, (force * bx0, force * bx1, force * bx2), pos, WF, c)
+            # ---- joint torques: arm spring, wheel bearing drag, pendulum damping
+            setM(b, tq_joints, TQ, forces=[pre - k_arm * j0[0] - c_arm * j0[1], -drag * tanh(2.0 * j1[1]),
+                                            -c_pend * j2[1], -c_pend * j3[1]], physicsClientId=c)
+            if roll_on:
                 # roll about the body axis relative to gravity (C_nb[2,1], C_nb[2,2])
-                c21 = 2 * (x1 * x2 + x0 * x3)
-                c22 = 1 - 2 * (x0 * x0 + x1 * x1)
-                roll = math.atan2(c21, c22)
-                wx = bx[0] * ang[0] + bx[1] * ang[1] + bx[2] * ang[2]
-                tr = -k_roll * roll - c_roll * wx
-                applyT(b, -1, (tr * bx[0], tr * bx[1], tr * bx[2]), WF, physicsClientId=c)
-            step(physicsClientId=c)
+                roll = atan2(2 * (x1 * x2 + x0 * x3), 1 - 2 * (x0 * x0 + x1 * x1))
+                tr = -k_roll * roll - c_roll * (bx0 * ang[0] + bx1 * ang[1] + bx2 * ang[2])
+                applyT(b, -1, (tr * bx0, tr * bx1, tr * bx2), WF, c)
+            step(c)
             k += 1
-            buf += (t, pos[0], pos[1], pos[2], orn[0], orn[1], orn[2], orn[3], j0[0], j1[0], j2[0], j3[0], j1[1],
+            buf += (t, pos[0], pos[1], pos[2], x0, x1, x2, x3, j0[0], j1[0], j2[0], j3[0], j1[1],
                     force, v_cmd, v_fwd, lin[0], lin[1], lin[2], ang[0], ang[1], ang[2])
             row += 1
-            pos, orn = getpose(b, physicsClientId=c)
+            pos, orn = getpose(b, c)
+            mon_left -= 1
+            if mon_left:
+                if k >= k_stop:
+                    status = "max_time"
+                    break
+                continue
             # ---- monitor: arclength, window, failures
-            if k % mon_every == 0:
-                noise = a_noise * noise + b_noise * float(self.rng.standard_normal())
-                tnow = k * dt
-                pc = np.asarray(pos)
-                if not np.all(np.isfinite(pc)):
-                    status = "left_bore"
-                    events.append({"time_s": tnow, "event": "left_bore", "arclength_m": s, "value": float("nan"),
-                                   "detail": "numerical failure: non-finite pig state"})
-                    break
-                s = float(cl.nearest_s(pc[None, :], s_hint=s)[0])
-                s_track.append((tnow, s))
-                c0 = cl.position(s)[0]
-                tg = cl.tangent(s)[0]
-                dv = pc - c0
-                radial = float(np.linalg.norm(dv - tg * (tg @ dv)))
-                along = float(tg @ dv)
-                if radial > self.r_bore + 0.01 or abs(along) > 0.5:
-                    status = "left_bore"
-                    events.append({"time_s": tnow, "event": "left_bore", "arclength_m": s, "value": radial,
-                                   "detail": f"pig left the bore: CoM {radial:.3f} m from the centreline "
-                                             f"(bore radius {self.r_bore:.3f} m)"})
-                    break
-                if k % (mon_every * 5) == 0:
-                    self.update_window(s)
-                    if progress is not None:
-                        progress(s, tnow)
-                if s >= L_end:
-                    status = "end"
-                    break
-                if tnow > drv.static_s and v_cmd > 0.0 and abs(v_fwd) < cfg.stuck_speed_mps:
-                    if stall_t0 is None:
-                        stall_t0 = (tnow, s)
-                    low_count += mon_every
-                    if low_count >= stuck_steps:
-                        status = "stuck"
-                        events.append({"time_s": stall_t0[0], "event": "stuck", "arclength_m": stall_t0[1],
-                                       "value": tnow - stall_t0[0], "detail": self._stuck_cause(stall_t0[1], force)})
-                        break
-                else:
-                    low_count = 0
-                    stall_t0 = None
-                if s > s_best + 0.1 or v_cmd <= 0.0 or tnow <= drv.static_s:
-                    s_best, t_best = max(s, s_best), tnow
-                elif tnow - t_best > no_progress_s:
+            mon_left = mon_every
+            noise = a_noise * noise + b_noise * float(self.rng.standard_normal())
+            tnow = k * dt
+            if not (isfinite(pos[0]) and isfinite(pos[1]) and isfinite(pos[2])):
+                status = "left_bore"
+                events.append({"time_s": tnow, "event": "left_bore", "arclength_m": s, "value": float("nan"),
+                               "detail": "numerical failure: non-finite pig state"})
+                break
+            s = float(cl.nearest_s((pos,), s_hint=s)[0])
+            s_track.append((tnow, s))
+            c0, tg = cl._pt1(s)                  # centreline point and tangent (what position/tangent return)
+            dv0, dv1, dv2 = pos[0] - c0[0], pos[1] - c0[1], pos[2] - c0[2]
+            along = tg[0] * dv0 + tg[1] * dv1 + tg[2] * dv2
+            radial = math.sqrt((dv0 - tg[0] * along) ** 2 + (dv1 - tg[1] * along) ** 2 + (dv2 - tg[2] * along) ** 2)
+            if radial > r_lim or abs(along) > 0.5:
+                status = "left_bore"
+                events.append({"time_s": tnow, "event": "left_bore", "arclength_m": s, "value": radial,
+                               "detail": f"pig left the bore: CoM {radial:.3f} m from the centreline "
+                                         f"(bore radius {self.r_bore:.3f} m)"})
+                break
+            win_left -= 1
+            if not win_left:
+                win_left = 5
+                self.update_window(s)
+                if progress is not None:
+                    progress(s, tnow)
+            if s >= L_end:
+                status = "end"
+                break
+            if tnow > static_s and v_cmd > 0.0 and abs(v_fwd) < cfg.stuck_speed_mps:
+                if stall_t0 is None:
+                    stall_t0 = (tnow, s)
+                low_count += mon_every
+                if low_count >= stuck_steps:
                     status = "stuck"
-                    events.append({"time_s": t_best, "event": "stuck", "arclength_m": s_best, "value": tnow - t_best,
-                                   "detail": "no forward progress (moving without advancing); "
-                                             + self._stuck_cause(s_best, force)})
+                    events.append({"time_s": stall_t0[0], "event": "stuck", "arclength_m": stall_t0[1],
+                                   "value": tnow - stall_t0[0], "detail": self._stuck_cause(stall_t0[1], force)})
                     break
-            if max_steps is not None and k >= max_steps:
+            else:
+                low_count = 0
+                stall_t0 = None
+            if s > s_best + 0.1 or v_cmd <= 0.0 or tnow <= static_s:
+                s_best, t_best = max(s, s_best), tnow
+            elif tnow - t_best > no_progress_s:
+                status = "stuck"
+                events.append({"time_s": t_best, "event": "stuck", "arclength_m": s_best, "value": tnow - t_best,
+                               "detail": "no forward progress (moving without advancing); "
+                                         + self._stuck_cause(s_best, force)})
+                break
+            if k >= k_stop:
                 status = "max_time"
                 break
         blocks.append(np.array(buf, dtype=np.float64).reshape(row, NCOL))
