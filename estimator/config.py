@@ -77,8 +77,8 @@ class NoiseModel:
     zupt_mps: float = 0.005
     odo_scale_sigma: float = 0.01
     odo_scale_rw_rts: float = 1e-5
-    # gyro scale factor + misalignment (dimensionless): a turn of up to 90 degrees leaves an attitude
-    # error of this times the angle, spread as process noise s^2 (pi/2) |dtheta| per epoch (0: off)
+    # gyro scale factor + misalignment (dimensionless): a turn of up to 90 degrees leaves a tilt error
+    # of this times the angle, spread as roll / pitch process noise s^2 (pi/2) |dtheta| per epoch (0: off)
     gyro_scale_misalignment: float = 0.0
 
     def __post_init__(self):

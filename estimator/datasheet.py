@@ -31,11 +31,13 @@ The rule (``noise_model`` / ``initial_sigmas``), stated once:
 - aiding noise: what the pig does, not the IMU: the white-noise equivalents measured on the
   twin's truth (scenarios/noise/yang2012-mems-v1.yaml: odometer 0.05 m/s, NHC 0.05 m/s, pendulums
   1 degree at 100 Hz), the same for every grade;
-- gyro scale factor and misalignment are left out of the rule: they are constants, and white
-  process noise cannot stand for a constant (it would decorrelate the error of a bend from that of
-  the next, which is what a smoother between fixes relies on). ``NoiseModel.gyro_scale_misalignment``
-  adds such a term for studies (s^2 (pi/2) |dtheta| attitude variance per epoch); states for them
-  would be the right model;
+- gyro scale factor and misalignment (s = scale_factor_ppm 1e-6 + misalignment_mrad 1e-3) act on
+  the turn: a bend of angle Theta leaves an error of order s Theta, in tilt through the cross-axis
+  terms. The tilt is observable (pendulums, NHC), so it is given room to be corrected: spread over
+  the bend's epochs as process noise, s^2 Theta |dtheta| per epoch on roll and pitch, with Theta
+  = 90 degrees (the largest single bend of a line: elbows) (``NoiseModel.gyro_scale_misalignment``).
+  The heading gets none: nothing but a surveyed fix observes it, and white noise cannot stand for
+  the constant that the smoother between two fixes relies on;
 - clipping: the gyro and accelerometer ranges (``range_deg_s``, ``range_g``) mark saturated
   samples (``clipping_mask``), whose rotation / velocity increments the filter then does not trust:
   each saturated sample adds (range dt)^2 times the length of its saturated run so far (a run of
@@ -120,7 +122,8 @@ def noise_model(ds: Datasheet, base: NoiseModel | None = None) -> NoiseModel:
     kw = dict(gyro_arw_radps_rthz=g["arw_deg_rth"] * _DEG / 60.0, gyro_bias_sigma_radps=sg, gyro_bias_tau_s=tg,
               gyro_bias_rw_radps_rts=g["rrw_deg_h_rth"] * _DEG / 3600.0 / 60.0,
               accel_vrw_mps2_rthz=a["vrw_ug_rthz"] * 1e-6 * _G0, accel_bias_sigma_mps2=sa, accel_bias_tau_s=ta,
-              accel_bias_rw_mps2_rts=a["rrw_ug_rts"] * 1e-6 * _G0, **PIG_AIDING)
+              accel_bias_rw_mps2_rts=a["rrw_ug_rts"] * 1e-6 * _G0,
+              gyro_scale_misalignment=g["scale_factor_ppm"] * 1e-6 + g["misalignment_mrad"] * 1e-3, **PIG_AIDING)
     return dataclasses.replace(b, **kw)
 
 

@@ -124,7 +124,7 @@ _WORK_FIELDS = {
     "row_slot": ("ns", "i"), "row_z": ("ns",), "row_r": ("ns",), "row_lo": ("ns",), "row_hi": ("ns",),
     "active": ("no", "i"), "aux": ("na",), "mem": ("nm",),
     # gate re-admission: slot -> observation, which observations re-admit, seconds rejected
-    "slot_obs": ("ns", "i"), "readmit": ("no", "i"), "rej_s": ("no",),
+    "slot_obs": ("ns", "i"), "readmit": ("no", "i"), "rej_s": ("ns",),
     # UKF update
     "xs": ("nx",), "C_true": (3, 3), "v_true": (3,), "R3": (3, 3), "hv": ("nsx",),
     "Zs": ("ns", "npts"), "zhat": ("ns",), "Pzz": ("ns", "ns"), "Pxz": ("nx", "ns"), "Lz": ("ns", "ns"),
@@ -256,7 +256,8 @@ def reverse_earth_rate(w, dt):
 def epoch_model(w, lp, imu, ep):
     """C_nb and f_n of the epoch, F, G, Phi (and its row lists), Gam, Qw and Q_add (bias driving
     noise, plus the epoch's extra attitude / velocity variance: saturated samples in imu.q_extra,
-    and the gyro scale-factor / misalignment term gyro_turn_k |dtheta| of the turn)."""
+    and on the tilt (psi_e, psi_n) the gyro scale-factor / misalignment term gyro_turn_k |dtheta|
+    of the turn)."""
     C, dt_ep = w.C_nb, w.sum_dt[0]
     nx = w.x.shape[0]
     dcm_into_nb(w.q_nb, C)
@@ -278,11 +279,12 @@ def epoch_model(w, lp, imu, ep):
     if nx > 15:
         w.Qadd[15, 15] = lp.psd_k * dt_ep
     th = w.sum_dtheta_b
-    q_att = imu.q_extra[ep, 0] + lp.gyro_turn_k * math.sqrt(th[0] * th[0] + th[1] * th[1] + th[2] * th[2])
+    q_att = imu.q_extra[ep, 0]
+    q_tilt = lp.gyro_turn_k * math.sqrt(th[0] * th[0] + th[1] * th[1] + th[2] * th[2])
     q_vel = imu.q_extra[ep, 1]
-    if q_att != 0.0 or q_vel != 0.0:
+    if q_att != 0.0 or q_vel != 0.0 or q_tilt != 0.0:
         for i in range(3):
-            w.Qadd[i, i] += q_att
+            w.Qadd[i, i] += q_att + (q_tilt if i < 2 else 0.0)
             w.Qadd[3 + i, 3 + i] += q_vel
 
 
@@ -685,12 +687,12 @@ def loop_start(w, init, out, lp, imu):
 
 @numba.njit(cache=True)
 def readmit_rows(w, m, lp):
-    """A gated observation (``Observation.readmit``) whose rows have all been rejected for longer
-    than lp.gate_max_reject_s is the filter's problem, not the sensor's: accept its rows again with
-    the variance inflated lp.gate_readmit_inflation times (its covariance then pulls the filter back)."""
+    """A row of a gated observation (``Observation.readmit``) that has been rejected for longer than
+    lp.gate_max_reject_s is the filter's problem, not the sensor's: accept it again with its variance
+    inflated lp.gate_readmit_inflation times (its covariance then pulls the filter back)."""
     for a in range(m):
-        o = w.slot_obs[w.row_slot[a]]
-        if w.readmit[o] == 1 and w.rej_s[o] > lp.gate_max_reject_s:
+        sl = w.row_slot[a]
+        if w.readmit[w.slot_obs[sl]] == 1 and w.rej_s[sl] > lp.gate_max_reject_s:
             w.row_r[a] *= lp.gate_readmit_inflation
             w.row_lo[a] = -1e300
             w.row_hi[a] = 1e300
@@ -698,19 +700,13 @@ def readmit_rows(w, m, lp):
 
 @numba.njit(cache=True)
 def rejection_timers(w, out, ep):
-    """Per observation: seconds during which its candidate rows were all rejected (reset by a use)."""
-    for o in range(w.rej_s.shape[0]):
-        used = False
-        rejected = False
-        for sl in range(w.slot_obs.shape[0]):
-            if w.slot_obs[sl] == o:
-                f = out.flag[ep, sl]
-                used = used or f == 1
-                rejected = rejected or f == 2
-        if used:
-            w.rej_s[o] = 0.0
-        elif rejected:
-            w.rej_s[o] += w.sum_dt[0]
+    """Per slot: seconds of continuous rejection (reset when the slot is used)."""
+    for sl in range(w.rej_s.shape[0]):
+        f = out.flag[ep, sl]
+        if f == 1:
+            w.rej_s[sl] = 0.0
+        elif f == 2:
+            w.rej_s[sl] += w.sum_dt[0]
 
 
 @numba.njit(cache=True)
