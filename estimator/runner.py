@@ -27,7 +27,15 @@ from .observations.pendulum import pendulum_kinematics
 from .ukf import ukf_weights
 
 __all__ = ["Solution", "estimate", "prepare_observations", "slice_observations", "run_filter", "pendulum_kinematics",
-           "initial_covariance", "observation_groups"]
+           "initial_covariance", "observation_groups", "extra_process_noise"]
+
+
+def extra_process_noise(logs, k0: int, dec: int, n_ep: int):
+    """(n_ep, 2) extra process noise of the epochs with saturated IMU samples (the log's datasheet
+    range; estimator.datasheet.clipping_variance), or None without a datasheet."""
+    from .datasheet import clipping_variance, datasheet_from_meta
+    ds = datasheet_from_meta(_get(logs, "meta") or {})
+    return None if ds is None else clipping_variance(_get(logs, "imu"), ds, k0, dec, n_ep)
 
 
 def _datasheet_config(cfg: EstimatorConfig, logs, init):
@@ -307,14 +315,11 @@ def estimate(logs, init, config: EstimatorConfig | None = None, *, unaided: bool
     P0 = initial_covariance(cfg, state.lat_rad, state.height_m)
     init0 = InitState(np.asarray(state.q_nb, float).copy(), np.asarray(state.vel_n, float).copy(),
                       np.array([state.lat_rad, state.lon_rad, state.height_m]), np.concatenate([gb, ab, [0.0]]), P0)
-    q_extra = None
-    if ds is not None:
-        from .datasheet import clipping_variance
-        q_extra = clipping_variance(_get(logs, "imu"), ds, k0, dec, n_ep)
-        n_clip = int(np.count_nonzero(q_extra.any(axis=1)))
-        if n_clip:
-            notes.append(f"IMU saturated in {n_clip} filter epochs (datasheet range): their increments are "
-                         "distrusted (process noise added)")
+    q_extra = extra_process_noise(logs, k0, dec, n_ep)
+    n_clip = 0 if q_extra is None else int(np.count_nonzero(q_extra.any(axis=1)))
+    if n_clip:
+        notes.append(f"IMU saturated in {n_clip} filter epochs (datasheet range): their increments are "
+                     "distrusted (process noise added)")
     imu = ImuInput(t, dth, dvl, q_extra)
     fw = run_filter(imu, init0, obs, cfg, k0, dec, 1.0, cfg.smooth)
     osc = cfg.estimate_odo_scale

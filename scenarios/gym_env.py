@@ -173,6 +173,8 @@ class _Run:
         self.obs = prepare_observations(logs, self.t, self.k0, self.dec, cfg, self.n_ep,
                                         gyro_bias=getattr(self.init, "gyro_bias", None))
         self.t_ep = self.obs["t_ep"]
+        from estimator.runner import extra_process_noise
+        self.q_extra = extra_process_noise(logs, self.k0, self.dec, self.n_ep)   # saturated samples
         tt = np.asarray(truth["time_s"], float)
         inside = (self.t_ep >= tt[0]) & (self.t_ep <= tt[-1])
         self.truth_ok = inside
@@ -239,7 +241,8 @@ class NoiseTuningEnv(gym.Env):
         self.segment_s = None if segment_s is None else float(segment_s)
         self.matched_base = isinstance(base_noise, str) and base_noise == "matched"
         self._base = None if self.matched_base else _as_noise(base_noise)
-        self.cfg = config_from_dict(dict(estimator or {}), where="estimator")
+        # the noise model is the action: never replaced by the log's datasheet rule
+        self.cfg = config_from_dict(dict(estimator or {}), where="estimator").replace(auto_noise=False)
         self.penalty_weight, self.nis_tolerance = float(penalty_weight), float(nis_tolerance)
         self.cache_dir = None if cache_dir is None else Path(cache_dir)
         d = len(self.params)
@@ -391,7 +394,8 @@ class NoiseTuningEnv(gym.Env):
         from estimator.stages import ImuInput, InitState
         obs = slice_observations(r.obs, j0, j1)
         with np.errstate(all="ignore"):
-            out = run_filter(ImuInput(r.t, r.dth, r.dvl), InitState(q, v, llh, bias, P), obs, cfg,
+            qx = None if r.q_extra is None else r.q_extra[j0:j1 + 1]
+            out = run_filter(ImuInput(r.t, r.dth, r.dvl, qx), InitState(q, v, llh, bias, P), obs, cfg,
                              r.k0 + r.dec * j0, r.dec, 1.0, False)
         nav, b = out["nav"], out["bias"]
         P_last = out["P_end"]
