@@ -252,8 +252,9 @@ class EstimatorConfig:
     # meta.json "odometer_lever_arm_m" if present, else zero.
     odo_lever_arm_m: tuple[float, float, float] | None = None
     gate_sigma: float = 6.0              # gate for NHC / pendulum / ZUPT (inf = off)
-    # a gated NHC / pendulum / ZUPT rejected for longer than this is re-admitted with its variance
-    # inflated (the same rule as the odometer's; issue 13: a locked-out NHC let the vertical channel run)
+    # a gated NHC / pendulum row rejected for longer than this is re-admitted with its variance
+    # inflated (the same rule as the odometer's; issue 13: a locked-out NHC let the vertical channel run;
+    # never the ZUPT, whose standstill is only the detector's hypothesis)
     gate_max_reject_s: float = 3.0
     gate_readmit_inflation: float = 100.0
     # pendulums hang along the specific force: predict them with the pig's kinematic acceleration

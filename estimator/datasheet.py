@@ -35,7 +35,9 @@ The rule (``noise_model`` / ``initial_sigmas``), stated once:
   the turn: a bend of angle Theta leaves an error of order s Theta, in tilt through the cross-axis
   terms. The tilt is observable (pendulums, NHC), so it is given room to be corrected: spread over
   the bend's epochs as process noise, s^2 Theta |dtheta| per epoch on roll and pitch, with Theta
-  = 90 degrees (the largest single bend of a line: elbows) (``NoiseModel.gyro_scale_misalignment``).
+  = 90 degrees (the largest single bend of a line: elbows) (``NoiseModel.gyro_scale_misalignment``),
+  in epochs that turn (mean rate above 5 x the gyro's white noise over the epoch and 0.5 deg/s: the
+  noise and vibration must not count as turning).
   The heading gets none: nothing but a surveyed fix observes it, and white noise cannot stand for
   the constant that the smoother between two fixes relies on;
 - clipping: the gyro and accelerometer ranges (``range_deg_s``, ``range_g``) mark saturated

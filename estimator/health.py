@@ -13,7 +13,8 @@
      "solution": {nonfinite, max_speed_mps}}
 
 Rules (``THRESHOLDS``): an observation group with at least ``min_candidates`` candidate components
-is *suspect* when more than ``suspect_rejected_frac`` of them were rejected by the gate, or when the
+is *suspect* when more than ``suspect_rejected_frac`` of them were rejected by the gate (or used only
+because the gate was forced open after a long rejection: re-admitted, ``readmitted``), or when the
 mean squared normalised innovation of the used ones (1 for a consistent filter) is above
 ``suspect_nis`` ; *failed* when more than ``failed_rejected_frac`` were rejected or the mean squared
 normalised innovation is above ``failed_nis``. The solution fails when any sigma is non-finite or
@@ -48,10 +49,13 @@ def _group_stats(g: dict) -> dict:
     rej = np.asarray(g.get("rejected"), bool)
     nis = np.asarray(g.get("nis"), float)
     n_av, n_used, n_rej = int(avail.sum()), int(used.sum()), int(rej.sum())
+    ra = g.get("readmitted")
+    n_ra = int(np.asarray(ra, bool).sum()) if ra is not None else 0
     z = nis[used] if nis.shape == used.shape else np.zeros(0)
     z = z[np.isfinite(z)]
-    out = {"candidates": n_av, "used": n_used, "rejected": n_rej,
-           "rejected_frac": (n_rej / n_av) if n_av else 0.0}
+    # a row used only because its gate was forced open (re-admission) counts as one the gate rejected
+    out = {"candidates": n_av, "used": n_used, "rejected": n_rej, "readmitted": n_ra,
+           "rejected_frac": ((n_rej + n_ra) / n_av) if n_av else 0.0}
     if len(z):
         out.update(nis_mean_sq=float(np.mean(z * z)), nis_rms=float(np.sqrt(np.mean(z * z))),
                    nis_p95_abs=float(np.percentile(np.abs(z), 95)), frac_abs_gt3=float(np.mean(np.abs(z) > 3.0)))
@@ -72,10 +76,11 @@ def health_report(sol, thresholds: dict | None = None) -> dict:
         if st["candidates"] < th["min_candidates"]:
             continue
         rf = st["rejected_frac"]
+        what = "rejected" + (f" or re-admitted ({st['readmitted']} forced)" if st["readmitted"] else "")
         if rf > th["failed_rejected_frac"]:
-            failed.append(f"{name}: {100 * rf:.0f} % of {st['candidates']} updates rejected")
+            failed.append(f"{name}: {100 * rf:.0f} % of {st['candidates']} updates {what}")
         elif rf > th["suspect_rejected_frac"]:
-            suspect.append(f"{name}: {100 * rf:.0f} % of {st['candidates']} updates rejected")
+            suspect.append(f"{name}: {100 * rf:.0f} % of {st['candidates']} updates {what}")
         m = st["nis_mean_sq"]
         if m is not None:
             if m > th["failed_nis"]:

@@ -18,7 +18,8 @@ import numba
 
 from estimator.filter_linalg import chol_lower
 from estimator.stages import (clear_epoch_outputs, ekf_update, epoch_model, epoch_reset, feedback, imu_sample,
-                              loop_start, predict_ekf, predict_ukf, readmit_rows, rejection_timers,
+                              loop_start, mark_readmitted, predict_ekf, predict_ukf, readmit_rows,
+                              rejection_timers,
                               smoother_close_node, smoother_open_node, smoother_propagate, store, ukf_finish,
                               ukf_update)
 
@@ -84,6 +85,7 @@ def run_loop(imu, init, lp, data, par, use, w, out):
         _update(w, out, ep, m, lp, nc, smooth and not is_node)  # noqa: F821 (generated)
         after_update(ep, w, out, par)  # noqa: F821 (generated)
         rejection_timers(w, out, ep)
+        mark_readmitted(w, out, ep, m)
         if smooth and is_node:
             n_nodes = smoother_close_node(w, out, n_nodes, ep)
         feedback(w)

@@ -269,12 +269,14 @@ def solution_table(t_ep, nav, bias, var, odo_scale=False) -> dict:
 
 def _innovations(t_ep, nrm, flag, lay):
     """Per observation: time_s (all epochs), nis (normalised innovations, 0 where not a candidate),
-    used / rejected / available flags (views and small bool arrays, no per-group copies)."""
+    used / rejected / readmitted (used only because its gate was forced open after a long rejection) /
+    available flags (views and small bool arrays, no per-group copies)."""
     out = {}
     for name, cols in lay.groups().items():
         sl = slice(cols[0], cols[-1] + 1)
         f = flag[:, sl]
-        out[name] = {"time_s": t_ep, "nis": nrm[:, sl], "used": f == 1, "rejected": f == 2, "available": f > 0}
+        out[name] = {"time_s": t_ep, "nis": nrm[:, sl], "used": (f == 1) | (f == 3), "rejected": f == 2,
+                     "readmitted": f == 3, "available": f > 0}
     return out
 
 

@@ -122,6 +122,7 @@ _WORK_FIELDS = {
     "xm": ("nx",), "Pm": ("nx", "nx"), "L": ("nx", "nx"), "Y": ("nx", "naug"), "chi0": ("nx",),
     # candidate rows of the epoch: slot, innovation reference z, variance r, gate [lo, hi]
     "row_slot": ("ns", "i"), "row_z": ("ns",), "row_r": ("ns",), "row_lo": ("ns",), "row_hi": ("ns",),
+    "row_readmit": ("ns", "i"),
     "active": ("no", "i"), "aux": ("na",), "mem": ("nm",),
     # gate re-admission: slot -> observation, which observations re-admit, seconds rejected
     "slot_obs": ("ns", "i"), "readmit": ("no", "i"), "rej_s": ("ns",),
@@ -162,7 +163,7 @@ def _new_work(a):
         a[30], a[31], a[32], a[33], a[34], a[35], a[36], a[37], a[38], a[39], a[40], a[41], a[42], a[43], a[44],
         a[45], a[46], a[47], a[48], a[49], a[50], a[51], a[52], a[53], a[54], a[55], a[56], a[57], a[58], a[59],
         a[60], a[61], a[62], a[63], a[64], a[65], a[66], a[67], a[68], a[69], a[70], a[71], a[72], a[73], a[74],
-        a[75], a[76])
+        a[75], a[76], a[77])
 
 
 @numba.njit(cache=True)
@@ -257,7 +258,7 @@ def epoch_model(w, lp, imu, ep):
     """C_nb and f_n of the epoch, F, G, Phi (and its row lists), Gam, Qw and Q_add (bias driving
     noise, plus the epoch's extra attitude / velocity variance: saturated samples in imu.q_extra,
     and on the tilt (psi_e, psi_n) the gyro scale-factor / misalignment term gyro_turn_k |dtheta|
-    of the turn)."""
+    of an epoch that turns: mean rate above 5 x the gyro white noise and 0.5 deg/s)."""
     C, dt_ep = w.C_nb, w.sum_dt[0]
     nx = w.x.shape[0]
     dcm_into_nb(w.q_nb, C)
@@ -280,7 +281,11 @@ def epoch_model(w, lp, imu, ep):
         w.Qadd[15, 15] = lp.psd_k * dt_ep
     th = w.sum_dtheta_b
     q_att = imu.q_extra[ep, 0]
-    q_tilt = lp.gyro_turn_k * math.sqrt(th[0] * th[0] + th[1] * th[1] + th[2] * th[2])
+    turned = math.sqrt(th[0] * th[0] + th[1] * th[1] + th[2] * th[2])
+    # a turn is a mean rate above five times the gyro's white noise over the epoch (and 0.5 deg/s):
+    # noise and vibration must not add up to "turning"
+    q_tilt = lp.gyro_turn_k * turned if turned > max(5.0 * lp.gyro_arw * math.sqrt(dt_ep),
+                                                      0.0087 * dt_ep) else 0.0
     q_vel = imu.q_extra[ep, 1]
     if q_att != 0.0 or q_vel != 0.0 or q_tilt != 0.0:
         for i in range(3):
@@ -692,10 +697,22 @@ def readmit_rows(w, m, lp):
     inflated lp.gate_readmit_inflation times (its covariance then pulls the filter back)."""
     for a in range(m):
         sl = w.row_slot[a]
+        w.row_readmit[a] = 1 if w.row_lo[a] == -1e300 else 0      # re-admitted by its own module (odometer)
         if w.readmit[w.slot_obs[sl]] == 1 and w.rej_s[sl] > lp.gate_max_reject_s:
             w.row_r[a] *= lp.gate_readmit_inflation
             w.row_lo[a] = -1e300
             w.row_hi[a] = 1e300
+            w.row_readmit[a] = 1
+
+
+@numba.njit(cache=True)
+def mark_readmitted(w, out, ep, m):
+    """Flag 3 (used after a re-admission) for the epoch's re-admitted rows that were used, so the
+    health report can say that a gate was forced open (after every bookkeeping that reads flag 1)."""
+    for a in range(m):
+        sl = w.row_slot[a]
+        if w.row_readmit[a] == 1 and out.flag[ep, sl] == 1:
+            out.flag[ep, sl] = 3
 
 
 @numba.njit(cache=True)
@@ -703,7 +720,7 @@ def rejection_timers(w, out, ep):
     """Per slot: seconds of continuous rejection (reset when the slot is used)."""
     for sl in range(w.rej_s.shape[0]):
         f = out.flag[ep, sl]
-        if f == 1:
+        if f == 1 or f == 3:
             w.rej_s[sl] = 0.0
         elif f == 2:
             w.rej_s[sl] += w.sum_dt[0]

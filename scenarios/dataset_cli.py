@@ -52,16 +52,9 @@ def run(args) -> int:
     if not 1 <= args.runs <= MAX_RUNS:
         raise InputError(f"must be in 1..{MAX_RUNS}, got {args.runs}", field="--runs")
     check_out_dir(args.out)
-    scheduler = None
-    if args.scheduler is not None:
-        from scenarios.execution import connect_scheduler
+    from scenarios.execution import run_with_scheduler
 
-        scheduler = connect_scheduler(args.scheduler)
-    try:
-        return _run(args, scheduler)
-    finally:
-        if scheduler is not None:
-            scheduler.close()
+    return run_with_scheduler(args.scheduler, lambda scheduler: _run(args, scheduler))
 
 
 def _run(args, scheduler) -> int:

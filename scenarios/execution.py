@@ -264,6 +264,17 @@ def _run_local(fn_name, book: _Book, workers: int, timeout_s: float | None, env:
 SCHEDULER_CONNECT_TIMEOUT_S = 10.0     # --scheduler: a scheduler that does not answer within this is an error
 
 
+def run_with_scheduler(address, fn):
+    """fn(scheduler): the Dask client of ``address`` (connected and checked up front), or None for
+    the local pool; the client is closed afterwards."""
+    scheduler = connect_scheduler(address) if address is not None else None
+    try:
+        return fn(scheduler)
+    finally:
+        if scheduler is not None:
+            scheduler.close()
+
+
 def connect_scheduler(address, timeout_s: float | None = None):
     """A ``distributed.Client`` for a scheduler address given on the command line, checked before any
     work starts: a malformed address or a scheduler that does not answer within ``timeout_s``

@@ -409,7 +409,7 @@ class NoiseTuningEnv(gym.Env):
         for g in GROUPS:
             cols = group_cols[g]
             f = flag[:, cols]
-            used = f == 1
+            used = (f == 1) | (f == 3)
             cand = f > 0
             if used.any():
                 nu = nrm[:, cols][used]

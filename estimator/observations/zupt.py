@@ -3,7 +3,9 @@
 Stationary epochs: the IMU quiet (gyro and accelerometer standard deviations over
 ``zupt_window_s`` below ``zupt_gyro_radps`` / ``zupt_accel_mps2``) and, when an odometer exists,
 the wheel not moving over the window (``zupt_odo_mps``). While it applies it replaces the
-odometer and the NHC (``suppresses``). Time reversal: an instantaneous flag.
+odometer and the NHC (``suppresses``). Unlike the NHC and the pendulums it is never re-admitted
+after a long rejection: standing still is the detector's hypothesis, and a frozen odometer on a
+pig gliding at constant speed looks like it. Time reversal: an instantaneous flag.
 """
 from __future__ import annotations
 
@@ -88,7 +90,9 @@ def jacobian(w, slot0, aux0):
 
 
 OBSERVATION = Observation(
-    readmit=True,
+    # never re-admitted: a standstill is a hypothesis of the detector; rejected for long, the hypothesis
+    # (a frozen odometer, a quiet IMU at constant speed), not the filter, is wrong
+    readmit=False,
     name="zupt", slots=("zupt_e", "zupt_n", "zupt_u"), use_field="use_zupt",
     prepare=prepare, params=params, candidates=candidates, predict=predict, jacobian=jacobian,
     reverse=("instant",), reverse_sign=(1.0,), suppresses=("odometer", "nhc"),
