@@ -88,7 +88,15 @@ def filterpy_rates(n_ukf=200, n_kf=2000):
     qw, qa = em.process_noise(NoiseModel(), 0.01)
     P0 = np.diag(np.r_[[1e-5] * 3, [1e-4] * 3, [1e-14] * 2, [0.01], [1e-8] * 3, [1e-4] * 3])
     fx = lambda xa, dt: np.concatenate([Phi @ xa[:15] + Gam @ xa[15:], np.zeros(6)])
-    hx = lambda xa: em.observe_np(xa[:15], C, v)[:5]
+    from navcore import rotations as rot
+
+    def hx(xa):
+        """The seed's five observations in numpy (odometer, NHC y/z, B1, B2), static pendulum model."""
+        Ct = rot.dcm_from_quat(rot.quat_from_rotvec(xa[:3])) @ C
+        vbc, vbt = C.T @ v, Ct.T @ (v - xa[3:6])
+        b1 = lambda M: np.arctan2(M[2, 0], M[2, 2])  # noqa: E731
+        b2 = lambda M: np.arctan2(M[2, 1], M[2, 2])  # noqa: E731
+        return np.array([vbc[0] - vbt[0], vbc[1] - vbt[1], vbc[2] - vbt[2], b1(Ct) - b1(C), b2(Ct) - b2(C)])
     u = UnscentedKalmanFilter(21, 5, 0.01, hx, fx, MerweScaledSigmaPoints(21, 0.01, 2.0, 0.0))
     u.P = block_diag(P0, qw)
     u.Q = block_diag(qa, qw)
@@ -103,7 +111,10 @@ def filterpy_rates(n_ukf=200, n_kf=2000):
     kf.P = P0.copy()
     kf.F = Phi
     kf.Q = Gam @ qw @ Gam.T + qa
-    kf.H = em.jacobian_np(C, v)[:5]
+    from estimator.kernels import jacobian_np
+    from estimator.observations import layout
+    names = layout().slot_names
+    kf.H = jacobian_np(C, v)[[names.index(n) for n in ("odometer", "nhc_y", "nhc_z", "pendulum_b1", "pendulum_b2")]]
     kf.R = np.eye(5) * 1e-4
     t0 = time.perf_counter()
     for _ in range(n_kf):
