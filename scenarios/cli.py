@@ -23,6 +23,8 @@ SUBCOMMANDS: list[tuple[tuple[str, ...], str, str]] = [
     (("dataset",), "scenarios.dataset_cli", "generate a labelled dataset from a scenario family"),
     (("montecarlo",), "scenarios.montecarlo_cli", "Monte-Carlo accuracy study"),
     (("tune",), "scenarios.tune_cli", "tune the filter's noise parameters"),
+    (("study", "generalisation"), "scenarios.study_generalisation",
+     "generalisation study: estimator vs dead reckoning over latitude, heading, speed, IMU grade, pipeline"),
 ]
 
 
