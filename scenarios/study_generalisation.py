@@ -36,8 +36,8 @@ boolean per Must-show criterion), ``DIR/summary.md``, ``DIR/study.png``, ``DIR/s
 Must-show criteria (issue 13), per run:
 - ``ok_filter_h``: filter horizontal RMS <= dead reckoning's; ``ok_smoother_h``: the same for the smoother;
 - ``ok_filter_v`` / ``ok_smoother_v``: vertical RMS <= dead reckoning's vertical RMS;
-- ``ok_consistency``: smoother position error / sigma RMS in [0.5, 2] (the study-wide target is >= 95 %
-  of runs; the filter's value is in ``filter_consistency_position``);
+- ``ok_filter_consistency`` / ``ok_smoother_consistency``: position error / sigma RMS in [0.5, 2] (the
+  study-wide target is >= 95 % of runs);
 - ``ok_all``: all of the above. A run that failed to produce a score fails every criterion.
 """
 from __future__ import annotations
@@ -103,13 +103,15 @@ FAMILY = {
     "sensors": {},
     "estimator": {},
 }
-CRITERIA = ("ok_filter_h", "ok_smoother_h", "ok_filter_v", "ok_smoother_v", "ok_consistency")
+CRITERIA = ("ok_filter_h", "ok_smoother_h", "ok_filter_v", "ok_smoother_v", "ok_filter_consistency",
+            "ok_smoother_consistency")
 CRITERIA_TEXT = {
     "ok_filter_h": "filter horizontal RMS <= dead reckoning's",
     "ok_smoother_h": "smoother horizontal RMS <= dead reckoning's",
     "ok_filter_v": "filter vertical RMS <= dead reckoning's",
     "ok_smoother_v": "smoother vertical RMS <= dead reckoning's",
-    "ok_consistency": "smoother position error / sigma RMS in [0.5, 2]",
+    "ok_filter_consistency": "filter position error / sigma RMS in [0.5, 2]",
+    "ok_smoother_consistency": "smoother position error / sigma RMS in [0.5, 2]",
     "ok_all": "all of the above",
 }
 KINDS = ("filter", "smoother", "uncorrected")
@@ -528,8 +530,9 @@ def collect(out: Path, cases, presets, surveys, lengths: dict, failed: dict | No
             row["ok_smoother_h"] = _le(s("smoother_horizontal_error_rms_m"), s("dr_horizontal_error_rms_m"))
             row["ok_filter_v"] = _le(s("filter_vertical_error_rms_m"), s("dr_vertical_error_rms_m"))
             row["ok_smoother_v"] = _le(s("smoother_vertical_error_rms_m"), s("dr_vertical_error_rms_m"))
-            cons = s("smoother_consistency_position")
-            row["ok_consistency"] = _le(CONSISTENCY_RANGE[0], cons) and _le(cons, CONSISTENCY_RANGE[1])
+            for kind in ("filter", "smoother"):
+                cons = s(f"{kind}_consistency_position")
+                row[f"ok_{kind}_consistency"] = _le(CONSISTENCY_RANGE[0], cons) and _le(cons, CONSISTENCY_RANGE[1])
             row["ok_all"] = all(row[k] for k in CRITERIA)
             rows.append(row)
     cols: list[str] = []
@@ -587,9 +590,12 @@ def write_summary(out: Path, rows: list[dict], meta: dict, timing: dict) -> str:
               "## Must-show criteria", "", "| criterion | runs meeting it | of |", "|---|---|---|"]
     for k in CRITERIA + ("ok_all",):
         lines.append(f"| {CRITERIA_TEXT[k]} (`{k}`) | {sum(r[k] for r in rows)} | {len(rows)} |")
-    nc = sum(r["ok_consistency"] for r in rows)
-    lines += ["", f"Consistency target: >= 95 % of runs in [0.5, 2]: {100.0 * nc / max(len(rows), 1):.0f} % "
-                  f"({'met' if nc >= 0.95 * len(rows) else 'NOT met'}).", ""]
+    lines.append("")
+    for kind in ("filter", "smoother"):
+        nc = sum(r[f"ok_{kind}_consistency"] for r in rows)
+        lines.append(f"Consistency target ({kind}): >= 95 % of runs in [0.5, 2]: {100.0 * nc / max(len(rows), 1):.0f} % "
+                     f"({'met' if nc >= 0.95 * len(rows) else 'NOT met'}).  ")
+    lines += [""] + _where_it_fails(rows)
     lines += ["## Runs failing each criterion", ""]
     for k in CRITERIA:
         bad = [r for r in rows if not r[k]]
@@ -597,7 +603,7 @@ def write_summary(out: Path, rows: list[dict], meta: dict, timing: dict) -> str:
         lines.append("")
         if bad:
             lines.append("| run | shape | lat | heading | speed | preset | survey | DR h/v RMS [m] | filter h/v | "
-                         "smoother h/v | smoother err/sigma | gyro clipped | health |")
+                         "smoother h/v | filter / smoother err/sigma | gyro clipped | health |")
             lines.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
             for r in bad:
                 g = r.get
@@ -606,7 +612,7 @@ def write_summary(out: Path, rows: list[dict], meta: dict, timing: dict) -> str:
                              f"{_fmt(g('dr_horizontal_error_rms_m'))} / {_fmt(g('dr_vertical_error_rms_m'))} | "
                              f"{_fmt(g('filter_horizontal_error_rms_m'))} / {_fmt(g('filter_vertical_error_rms_m'))} | "
                              f"{_fmt(g('smoother_horizontal_error_rms_m'))} / {_fmt(g('smoother_vertical_error_rms_m'))} | "
-                             f"{_fmt(g('smoother_consistency_position'))} | "
+                             f"{_fmt(g('filter_consistency_position'))} / {_fmt(g('smoother_consistency_position'))} | "
                              f"{_fmt(100 * g('gyro_clipped_frac', float('nan')) if g('gyro_clipped_frac') is not None else None, 2)} % | "
                              f"{g('health') or r['status']} |")
             lines.append("")
@@ -630,6 +636,42 @@ def write_summary(out: Path, rows: list[dict], meta: dict, timing: dict) -> str:
     text = "\n".join(lines)
     write_text_atomic(out / "summary.md", text)
     return text
+
+
+def _bin(x, edges):
+    for a, b in zip(edges[:-1], edges[1:]):
+        if a <= x <= b:
+            return f"{a:g}-{b:g}"
+    return "?"
+
+
+def _where_it_fails(rows: list[dict]) -> list[str]:
+    """Runs meeting every criterion, by preset against speed, |latitude| and shape kind."""
+    presets = list(dict.fromkeys(r["preset"] for r in rows))
+    groups = (("speed [m/s]", lambda r: _bin(r["speed_mps"], (0.5, 1.0, 2.0, 3.0))),
+              ("|latitude| [deg]", lambda r: _bin(abs(r["lat_deg"]), (0.0, 30.0, 50.0, 70.0))),
+              ("shape", lambda r: "family line" if r["shape"].startswith("family:") else r["shape"]),
+              ("survey", lambda r: "yes" if r["survey"] else "no"))
+    out = ["## Where it fails: runs meeting every criterion / runs", ""]
+    for name, key in groups:
+        vals = sorted(dict.fromkeys(key(r) for r in rows))
+        out.append(f"| preset \\ {name} | " + " | ".join(vals) + " |")
+        out.append("|---" * (len(vals) + 1) + "|")
+        for pr in presets:
+            cells = []
+            for v in vals:
+                g = [r for r in rows if r["preset"] == pr and key(r) == v]
+                cells.append(f"{sum(r['ok_all'] for r in g)} / {len(g)}" if g else "-")
+            out.append(f"| {pr} | " + " | ".join(cells) + " |")
+        out.append("")
+    hv = sorted(dict.fromkeys(str(r.get("health") or r["status"]) for r in rows))
+    out.append("| preset \\ estimator health | " + " | ".join(hv) + " |")
+    out.append("|---" * (len(hv) + 1) + "|")
+    for pr in presets:
+        out.append(f"| {pr} | " + " | ".join(str(sum(1 for r in rows if r["preset"] == pr
+                                                   and str(r.get("health") or r["status"]) == h)) for h in hv) + " |")
+    out.append("")
+    return out
 
 
 def plot_study(path: Path, rows: list[dict]) -> None:
