@@ -335,15 +335,20 @@ def run_one(p: dict) -> dict:
     t0 = time.perf_counter()
     score = score_dir(tmp)
     tm["score_s"] = time.perf_counter() - t0
-    # keep the small files: score.json, estimate/estimate.json, scenario.yaml, result.json
+    # keep the small files: score.json, estimate/estimate.json (+ scenario.yaml, result.json below)
     for ln in links:
         ln.unlink()
-    shutil.rmtree(tmp / "labels", ignore_errors=True)
-    shutil.rmtree(tmp / "logs", ignore_errors=True)
-    for f in list((tmp / "estimate").glob("*.parquet")) + [x for x in tmp.iterdir() if x.name.startswith("solution")]:
-        f.unlink()
+    for f in sorted(tmp.rglob("*"), reverse=True):
+        rel = f.relative_to(tmp).as_posix()
+        if f.is_dir():
+            if not any(f.iterdir()):
+                f.rmdir()
+        elif rel not in ("score.json", "estimate/estimate.json"):
+            f.unlink()
     rel_spec = os.path.relpath(tfold / "pipeline" / "spec.yaml", final)
-    write_text_atomic(tmp / "scenario.yaml", fm.dump_yaml(case_scenario(case, sensors, est_cfg, pipeline=rel_spec)))
+    scd = case_scenario(case, sensors, est_cfg, pipeline=rel_spec)
+    scd["id"], scd["description"] = f"study-{rid}", f"generalisation study run {rid} ({case.shape})"
+    write_text_atomic(tmp / "scenario.yaml", fm.dump_yaml(scd))
     tm["total_s"] = time.perf_counter() - t_all
     tm["cpu_s"] = time.process_time() - c_all
     res = {"format": FORMAT, "run_id": rid, "case": asdict(case), "preset": p["preset"], "survey": bool(p["survey"]),

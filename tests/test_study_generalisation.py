@@ -57,7 +57,13 @@ def test_two_run_study_on_the_short_line(tmp_path):
     res_json = json.loads((out / "runs" / surveyed["run_id"] / "result.json").read_text())
     assert res_json["estimator"] == sg.run_estimator(True)
     assert len(res_json["sensors"]["markers"]["arclengths_m"]) == 2      # launcher and receiver
-    assert not (out / "runs" / surveyed["run_id"] / "logs").exists()     # large files deleted
+    kept = sorted(f.relative_to(out / "runs" / surveyed["run_id"]).as_posix()
+                  for f in (out / "runs" / surveyed["run_id"]).rglob("*") if f.is_file())
+    assert kept == ["done.json", "estimate/estimate.json", "result.json", "scenario.yaml", "score.json"]
+    from scenarios.spec import load_scenario
+
+    sc = load_scenario(out / "runs" / surveyed["run_id"] / "scenario.yaml")   # `pigtwin run` reproduces the run
+    assert sc.seed == case.seed and sc.sensors["imu"] == "stim300-like" and sc.estimator == sg.run_estimator(True)
     text = (out / "summary.md").read_text()
     assert "| stim300-like | yes | 1 |" in text and "## Runs failing each criterion" in text
     # resume: nothing recomputed, the same table
