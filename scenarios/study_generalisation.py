@@ -560,7 +560,9 @@ def collect(out: Path, cases, presets, surveys, lengths: dict, failed: dict | No
 
 
 def _fmt(x, nd=3):
-    return "-" if x is None or not math.isfinite(x) else f"{x:.{nd}g}"
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "-"
+    return "inf" if math.isinf(x) else f"{x:.{nd}g}"
 
 
 def write_summary(out: Path, rows: list[dict], meta: dict, timing: dict) -> str:
@@ -591,7 +593,8 @@ def write_summary(out: Path, rows: list[dict], meta: dict, timing: dict) -> str:
                 return float("inf") if np.any(~np.isfinite(a)) else (float(np.max(a)) if a.size else float("nan"))
             lines.append(f"| {pr} | {'yes' if sv else 'no'} | {len(g)} | {_fmt(med(sm))} | {_fmt(worst(sm))} | "
                          f"{_fmt(med(fi))} | {_fmt(worst(fi))} | {sum(r['ok_all'] for r in g)} / {len(g)} |")
-    lines += ["", "(worst = inf: a run without a finite score, i.e. failed or missing.)", "",
+    lines += ["", "(worst = inf: the group has a run without a finite score, i.e. failed or missing; "
+              "its median is over the scored runs.)", "",
               "## Must-show criteria", "", "| criterion | runs meeting it | of |", "|---|---|---|"]
     for k in CRITERIA + ("ok_all",):
         lines.append(f"| {CRITERIA_TEXT[k]} (`{k}`) | {sum(r[k] for r in rows)} | {len(rows)} |")
