@@ -54,7 +54,7 @@ def main(argv=None) -> int:
     rc = subprocess.call(cmd, cwd=ROOT, stdout=subprocess.DEVNULL)
     wall = time.perf_counter() - t0
     la1 = os.getloadavg()
-    tm = json.loads((out / "study" / "timing.json").read_text())
+    tm = json.loads((out / "study" / "timing.json").read_text())["sessions"][-1]
     import pyarrow.parquet as pq
 
     rows = pq.read_table(out / "study" / "study.parquet").to_pylist()

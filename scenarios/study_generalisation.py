@@ -31,7 +31,7 @@ a rerun resumes: finished truths and runs (checked by their done.json checksums)
 
 Outputs: ``DIR/study.parquet`` and ``DIR/study.csv`` (one row per run: settings, metrics, one
 boolean per Must-show criterion), ``DIR/summary.md``, ``DIR/study.png``, ``DIR/study.json``
-(the matrix) and ``DIR/timing.json``.
+(the matrix) and ``DIR/timing.json`` (wall, CPU and load average of every session: a resume appends one).
 
 Must-show criteria (issue 13), per run:
 - ``ok_filter_h``: filter horizontal RMS <= dead reckoning's; ``ok_smoother_h``: the same for the smoother;
@@ -468,8 +468,14 @@ def run_study(out, *, quick: bool = False, seed: int = DEFAULT_SEED, n_cases: in
                                        for c in cases if (out / "truths" / c.case_id / ds.DONE).exists()))
     timing["cpu_runs_s"] = float(np.nansum([r.get("cpu_s", np.nan) for r in rows]))
     timing["sim_time_s"] = float(sum(exp.values()))
-    write_json_atomic(out / "timing.json", timing)
-    text = write_summary(out, rows, meta, timing)
+    sessions = []       # one record per session that worked on the folder (a resume appends one)
+    try:
+        sessions = list(json.loads((out / "timing.json").read_text()).get("sessions", []))
+    except (OSError, ValueError, AttributeError):
+        pass
+    sessions.append(timing)
+    write_json_atomic(out / "timing.json", {"sessions": sessions})
+    text = write_summary(out, rows, meta, sessions)
     if plots:
         plot_study(out / "study.png", rows)
     return {"rows": rows, "summary": text, "timing": timing, "failed": failed, "n_runs": n_runs}
@@ -565,7 +571,7 @@ def _fmt(x, nd=3):
     return "inf" if math.isinf(x) else f"{x:.{nd}g}"
 
 
-def write_summary(out: Path, rows: list[dict], meta: dict, timing: dict) -> str:
+def write_summary(out: Path, rows: list[dict], meta: dict, sessions: list[dict]) -> str:
     from navcore.schema import write_text_atomic
 
     ok = [r for r in rows if r["status"] == "ok"]
@@ -633,14 +639,18 @@ def write_summary(out: Path, rows: list[dict], meta: dict, timing: dict) -> str:
         seen.add(r["case_id"])
         lines.append(f"| {r['case_id']} | {r['shape']} | {_fmt(r.get('pipeline_length_m'), 5)} | {r['lat_deg']:g} | "
                      f"{r['heading_deg']:g} | {r['speed_mps']:g} | {r.get('twin_status') or r['status']} | {r['case_seed']} |")
-    la0, la1 = timing.get("load_average_start"), timing.get("load_average_end")
-    lines += ["", "## Timing", "",
-              f"wall {timing.get('wall_s', 0):.0f} s (truths {timing.get('truths_s', 0):.0f} s for "
-              f"{timing.get('truths_computed')} case(s), runs {timing.get('runs_s', 0):.0f} s for "
-              f"{timing.get('runs_computed')} run(s)); CPU truths {timing.get('cpu_truths_s', 0):.0f} s, runs "
-              f"{timing.get('cpu_runs_s', 0):.0f} s; {timing.get('sim_time_s', 0):.0f} s of pig motion; workers "
-              f"{timing.get('workers') or 'all cores'}; load average at start "
-              f"{', '.join(f'{x:.2f}' for x in la0 or [])}, at end {', '.join(f'{x:.2f}' for x in la1 or [])}.", ""]
+    lines += ["", "## Timing (each session that worked on this folder)", ""]
+    for i, tm in enumerate(sessions):
+        la0, la1 = tm.get("load_average_start"), tm.get("load_average_end")
+        lines.append(f"- session {i + 1}: wall {tm.get('wall_s', 0):.0f} s (truths {tm.get('truths_s', 0):.0f} s for "
+                     f"{tm.get('truths_computed')} case(s), runs {tm.get('runs_s', 0):.0f} s for "
+                     f"{tm.get('runs_computed')} run(s)), workers {tm.get('workers') or 'all cores'}, load average "
+                     f"{', '.join(f'{x:.2f}' for x in la0 or [])} at start, "
+                     f"{', '.join(f'{x:.2f}' for x in la1 or [])} at end")
+    if sessions:
+        tm = sessions[-1]
+        lines += ["", f"CPU in the folder's truths {tm.get('cpu_truths_s', 0):.0f} s, runs {tm.get('cpu_runs_s', 0):.0f} s; "
+                      f"{tm.get('sim_time_s', 0):.0f} s of pig motion.", ""]
     text = "\n".join(lines)
     write_text_atomic(out / "summary.md", text)
     return text
