@@ -53,6 +53,15 @@ def _heading_cov(ta, tb, s0, sb, q, arw):
             + q * q * (a * a * b / 2.0 - a ** 3 / 6.0) + arw * arw * a)
 
 
+def _solve(A, b):
+    """A^-1 b for the 2x2 misclosure covariance; least squares when it is singular (a stretch whose
+    increments vanish or are collinear)."""
+    try:
+        return np.linalg.solve(A, b)
+    except np.linalg.LinAlgError:
+        return np.linalg.lstsq(A, b, rcond=None)[0]
+
+
 def _fit_stretch(dr, tm, ta, target, sig_e, prior, mu0=0.0, n_max=800):
     """Posterior mean of the heading-error path delta(t) and the scale error s given the stretch's
     misclosure (Gaussian conditioning; increments grouped into <= n_max blocks). The prior of
@@ -69,6 +78,9 @@ def _fit_stretch(dr, tm, ta, target, sig_e, prior, mu0=0.0, n_max=800):
     delta_b = np.full(nb, float(mu0))
     s = 0.0
     K = _heading_cov(tmp, tmp, s0, sb, q, arw)
+    if not (np.all(np.isfinite(drp)) and np.all(np.isfinite(target)) and np.all(np.isfinite(K))):
+        # a diverged solution (non-finite track): nothing to adjust; the health report says why
+        return np.full(len(tm), float(mu0)), 0.0, float(K[-1, -1]) if np.isfinite(K[-1, -1]) else 0.0
     for _ in range(4):
         # iterated (Gauss-Newton) MAP with the prior z = (delta, s) ~ N((mu0, 0), diag(K, ss^2)):
         # z+ = mu + P J^T (J P J^T + R)^-1 (J (z - mu) - mis(z)),  J = d mis / d z at the current z
@@ -78,10 +90,10 @@ def _fit_stretch(dr, tm, ta, target, sig_e, prior, mu0=0.0, n_max=800):
         c = -cur.sum(axis=0) / max(1.0 - s, 1e-9)             # d mis / d s
         KA = K @ A
         Ce = A.T @ KA + ss * ss * np.outer(c, c) + np.eye(2) * sig_e ** 2
-        w = np.linalg.solve(Ce, A.T @ (delta_b - mu0) + c * s - mis)
+        w = _solve(Ce, A.T @ (delta_b - mu0) + c * s - mis)
         delta_b = mu0 + KA @ w
         s = ss * ss * float(c @ w)
-    var_end = float(K[-1, -1] - KA[-1] @ np.linalg.solve(Ce, KA[-1]))
+    var_end = float(K[-1, -1] - KA[-1] @ _solve(Ce, KA[-1]))
     # delta at each original increment: interpolate the block values
     return np.interp(tm - ta, tmp, delta_b), s, max(var_end, 0.0)
 

@@ -19,8 +19,9 @@ What a run is made of (what a user would write, nothing tuned per run):
   and at the receiver (1 m before where the pig stopped), ``SURVEY_SIGMA_M`` survey sigma, as
   yang2012-track-best-v2 / hilly-10km-markers-v2 do. The sensor seed is the case seed, so the
   surveyed and the unsurveyed run of a preset see the same IMU noise;
-- the estimator's DEFAULTS plus ``ESTIMATOR`` (EKF + smoother) and, surveyed, ``ESTIMATOR_SURVEY``
-  (+ marker_adjust, heading_consider): no noise file, no ``initial:`` block;
+- the estimator's DEFAULTS plus ``ESTIMATOR`` (pigtwin's processing: EKF + smoother + heading
+  consider) and, surveyed, ``ESTIMATOR_SURVEY`` (+ marker_adjust): no noise file, no ``initial:``
+  block (the noise comes from the IMU datasheet in the log's meta.json);
 - ``scenarios.run_cli.estimate_run`` (filter, smoother, uncorrected dead reckoning) and
   ``scenarios.score_cli.score_dir`` (score.json). Each run folder ``DIR/runs/<run>/`` keeps
   ``scenario.yaml`` (``pigtwin run DIR/runs/<run>/scenario.yaml`` reproduces the run), ``score.json``,
@@ -72,7 +73,9 @@ RECEIVER_BEFORE_END_M = 1.0
 FAMILY_LENGTH_M = (1000.0, 3000.0)
 CONSISTENCY_RANGE = (0.5, 2.0)
 # what the user writes in the scenario's estimator section (nothing else: defaults for the rest)
-ESTIMATOR = {"filter": "ekf", "smooth": True}
+# pigtwin's processing as the README documents it: EKF + smoother, heading and z-gyro bias as Schmidt
+# consider states (heading is not observable from odometer, NHC and pendulums)
+ESTIMATOR = {"filter": "ekf", "smooth": True, "heading_consider": True}
 ESTIMATOR_SURVEY = {"marker_adjust": True, "heading_consider": True}
 FAMILY = {
     "family": "generalisation-lines-v1",
