@@ -243,14 +243,15 @@ def _bend_extent(prof, bounds, j, half):
     """(s0, s1): outer ends at the half-peak crossings, junctions between sub-bends at the split."""
     s, k = prof["s_m"], prof["curvature_1pm"]
     lo_i, hi_i = bounds[j], bounds[j + 1] - 1
+    idx = np.flatnonzero(k[lo_i:hi_i + 1] >= half) + lo_i
     if j == 0:
-        idx = np.flatnonzero(k[lo_i:hi_i + 1] >= half) + lo_i
-        s0 = _half_crossing(s, k, half, int(idx[0]), int(idx[0]) - 1)
+        # (no sample reaches half the plateau: a sub-bend whose mean curvature vector exceeds every
+        # sample's magnitude, i.e. its plane turns inside it; then its own bound)
+        s0 = _half_crossing(s, k, half, int(idx[0]), int(idx[0]) - 1) if len(idx) else float(s[lo_i])
     else:
         s0 = float(0.5 * (s[lo_i - 1] + s[lo_i]))
     if j == len(bounds) - 2:
-        idx = np.flatnonzero(k[lo_i:hi_i + 1] >= half) + lo_i
-        s1 = _half_crossing(s, k, half, int(idx[-1]), int(idx[-1]) + 1)
+        s1 = _half_crossing(s, k, half, int(idx[-1]), int(idx[-1]) + 1) if len(idx) else float(s[hi_i])
     else:
         s1 = float(0.5 * (s[hi_i] + s[hi_i + 1]))
     return s0, s1

@@ -123,3 +123,14 @@ def test_straight_line_has_no_bends(tmp_path):
     assert len(b["bend_id"]) == 0
     p = write_bends(tmp_path, b)   # an empty bends table is valid
     assert len(schema.read_table(p, "bends")["bend_id"]) == 0
+
+
+def test_bend_extent_when_no_sample_reaches_half_the_plane_mean():
+    """A sub-bend whose mean curvature vector (taken before its junction moved) exceeds twice every
+    sample left in it: its extent falls back to its own bounds instead of raising IndexError (seen
+    on a drawn 2 km line in the generalisation study)."""
+    import numpy as np
+    from estimator.bends import _bend_extent
+    prof = {"s_m": np.arange(10) * 0.05, "curvature_1pm": np.full(10, 0.1)}
+    assert _bend_extent(prof, [0, 10], 0, 1.0) == (0.0, 0.45)
+    assert _bend_extent(prof, [0, 4, 10], 1, 1.0) == (0.175, 0.45)
