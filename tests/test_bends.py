@@ -133,4 +133,4 @@ def test_bend_extent_when_no_sample_reaches_half_the_plane_mean():
     from estimator.bends import _bend_extent
     prof = {"s_m": np.arange(10) * 0.05, "curvature_1pm": np.full(10, 0.1)}
     assert _bend_extent(prof, [0, 10], 0, 1.0) == (0.0, 0.45)
-    assert _bend_extent(prof, [0, 4, 10], 1, 1.0) == (0.175, 0.45)
+    assert np.allclose(_bend_extent(prof, [0, 4, 10], 1, 1.0), (0.175, 0.45))
