@@ -98,11 +98,12 @@ def _dispatch_source(lay: Layout) -> str:
     b.append("    return m, release")
     p = ["", "", "@numba.njit(cache=True)", "def predict_points(w, m, lp):",
          '    """h of the active observations at every UKF sigma point into Zs (rows = candidates)."""',
-         "    nx = w.xm.shape[0]", "    naug = nx + N_NOISE", "    for p in range(2 * nx + 1):",
-         "        col = ukf_sigma_point(w, p, lp.sqrt_c, naug)"]
+         "    nx = w.xm.shape[0]", "    naug = nx + N_NOISE",
+         "    active, zs, hv, row_slot = w.active, w.Zs, w.hv, w.row_slot   # locals: no record access in the loop",
+         "    for p in range(2 * nx + 1):", "        col = ukf_sigma_point(w, p, lp.sqrt_c, naug)"]
     for i, o in enumerate(obs):
-        p += [f"        if w.active[{i}] == 1:", f"            _predict_{i}(w, {lay.slot0[i]}, {lay.aux0[i]})"]
-    p += ["        for a in range(m):", "            w.Zs[a, col] = w.hv[w.row_slot[a]]"]
+        p += [f"        if active[{i}] == 1:", f"            _predict_{i}(w, {lay.slot0[i]}, {lay.aux0[i]})"]
+    p += ["        for a in range(m):", "            zs[a, col] = hv[row_slot[a]]"]
     j = ["", "", "@numba.njit(cache=True)", "def jacobian_rows(w):",
          '    """Jacobian rows (at x = 0) of the active observations into H (by slot)."""',
          "    for r in range(w.H.shape[0]):", "        for c in range(w.H.shape[1]):", "            w.H[r, c] = 0.0"]

@@ -200,32 +200,49 @@ def make_out(n_ep: int, nx: int, n_slots: int, n_nodes: int) -> LoopOut:
 @numba.njit(cache=True)
 def imu_start(w, imu, k0):
     """Previous (bias-compensated) increments for the first coning / sculling step."""
+    w_b_a = w.b_a
+    w_b_g = w.b_g
+    w_dtheta_prev = w.dtheta_prev
+    w_dvel_prev = w.dvel_prev
     t = imu.time_s
     dt0 = t[k0 + 1] - t[k0] if k0 + 1 < t.shape[0] else 0.0
     for i in range(3):
-        w.dtheta_prev[i] = imu.dtheta_b[k0, i] - w.b_g[i] * dt0
-        w.dvel_prev[i] = imu.dvel_b[k0, i] - w.b_a[i] * dt0
+        w_dtheta_prev[i] = imu.dtheta_b[k0, i] - w_b_g[i] * dt0
+        w_dvel_prev[i] = imu.dvel_b[k0, i] - w_b_a[i] * dt0
 
 
 @numba.njit(cache=True)
 def imu_sample(w, imu, kk, w_sign):
     """Compensate sample kk, step the navigator, add to the epoch sums. Returns dt."""
+    w_b_a = w.b_a
+    w_b_g = w.b_g
+    w_dtheta_b = w.dtheta_b
+    w_dtheta_prev = w.dtheta_prev
+    w_dvel_b = w.dvel_b
+    w_dvel_prev = w.dvel_prev
+    w_llh = w.llh
+    w_q_nb = w.q_nb
+    w_sum_dt = w.sum_dt
+    w_sum_dtheta_b = w.sum_dtheta_b
+    w_sum_dvel_b = w.sum_dvel_b
+    w_sum_v_dt = w.sum_v_dt
+    w_v_n = w.v_n
     dt = imu.time_s[kk] - imu.time_s[kk - 1]
-    th, vl = w.dtheta_b, w.dvel_b
+    th, vl = w_dtheta_b, w_dvel_b
     for i in range(3):
-        th[i] = imu.dtheta_b[kk, i] - w.b_g[i] * dt
-        vl[i] = imu.dvel_b[kk, i] - w.b_a[i] * dt
+        th[i] = imu.dtheta_b[kk, i] - w_b_g[i] * dt
+        vl[i] = imu.dvel_b[kk, i] - w_b_a[i] * dt
     if w_sign < 0:
         reverse_earth_rate(w, dt)
     for i in range(3):
-        w.sum_dvel_b[i] += vl[i]
-        w.sum_dtheta_b[i] += th[i]
-    mech_step(w.q_nb, w.v_n, w.llh, th, vl, w.dtheta_prev, w.dvel_prev, dt, w.q_nb, w.v_n, w.llh)
+        w_sum_dvel_b[i] += vl[i]
+        w_sum_dtheta_b[i] += th[i]
+    mech_step(w_q_nb, w_v_n, w_llh, th, vl, w_dtheta_prev, w_dvel_prev, dt, w_q_nb, w_v_n, w_llh)
     for i in range(3):
-        w.dtheta_prev[i] = th[i]
-        w.dvel_prev[i] = vl[i]
-        w.sum_v_dt[i] += w.v_n[i] * dt
-    w.sum_dt[0] += dt
+        w_dtheta_prev[i] = th[i]
+        w_dvel_prev[i] = vl[i]
+        w_sum_v_dt[i] += w_v_n[i] * dt
+    w_sum_dt[0] += dt
     return dt
 
 
@@ -234,9 +251,15 @@ def reverse_earth_rate(w, dt):
     """Time-reversed navigator: the Earth turns the other way. mech_step applies +omega_ie; move
     the difference to the body side (attitude: +2 C_bn w_ie dt; velocity: Coriolis +4 w_ie x v dt
     and the half-interval frame rotation of f)."""
-    C, th, vl, v = w.C_nb, w.dtheta_b, w.dvel_b, w.v_n
-    dcm_into_nb(w.q_nb, C)
-    wy, wz = earth_rate_nb(w.llh[0])
+    w_C_nb = w.C_nb
+    w_dtheta_b = w.dtheta_b
+    w_dvel_b = w.dvel_b
+    w_llh = w.llh
+    w_q_nb = w.q_nb
+    w_v_n = w.v_n
+    C, th, vl, v = w_C_nb, w_dtheta_b, w_dvel_b, w_v_n
+    dcm_into_nb(w_q_nb, C)
+    wy, wz = earth_rate_nb(w_llh[0])
     ay_ = 2.0 * wy * dt
     az_ = 2.0 * wz * dt
     for i in range(3):
@@ -259,27 +282,49 @@ def epoch_model(w, lp, imu, ep):
     noise, plus the epoch's extra attitude / velocity variance: saturated samples in imu.q_extra,
     and on the tilt (psi_e, psi_n) the gyro scale-factor / misalignment term gyro_turn_k |dtheta|
     of an epoch that turns: mean rate above 5 x the gyro white noise and 0.5 deg/s)."""
-    C, dt_ep = w.C_nb, w.sum_dt[0]
-    nx = w.x.shape[0]
-    dcm_into_nb(w.q_nb, C)
+    w_C_nb = w.C_nb
+    w_F = w.F
+    w_G = w.G
+    w_Gam = w.Gam
+    w_Phi = w.Phi
+    w_Qadd = w.Qadd
+    w_T1 = w.T1
+    w_f_cnt = w.f_cnt
+    w_f_idx = w.f_idx
+    w_f_n = w.f_n
+    w_f_val = w.f_val
+    w_llh = w.llh
+    w_phi_cnt = w.phi_cnt
+    w_phi_idx = w.phi_idx
+    w_phi_val = w.phi_val
+    w_q_nb = w.q_nb
+    w_qw = w.qw
+    w_sum_dt = w.sum_dt
+    w_sum_dtheta_b = w.sum_dtheta_b
+    w_sum_dvel_b = w.sum_dvel_b
+    w_v_n = w.v_n
+    w_x = w.x
+    C, dt_ep = w_C_nb, w_sum_dt[0]
+    nx = w_x.shape[0]
+    dcm_into_nb(w_q_nb, C)
     for i in range(3):
-        w.f_n[i] = (C[i, 0] * w.sum_dvel_b[0] + C[i, 1] * w.sum_dvel_b[1] + C[i, 2] * w.sum_dvel_b[2]) / dt_ep
-    error_model_F(C, w.v_n, w.llh, w.f_n, lp.tau_g, lp.tau_a, lp.w_sign, w.F, w.G)
-    discretize_sparse(w.F, w.G, dt_ep, w.Phi, w.Gam, w.T1, w.f_cnt, w.f_idx, w.f_val)
-    csr_rows(w.Phi, w.phi_cnt, w.phi_idx, w.phi_val)
+        w_f_n[i] = (C[i, 0] * w_sum_dvel_b[0] + C[i, 1] * w_sum_dvel_b[1] + C[i, 2] * w_sum_dvel_b[2]) / dt_ep
+    error_model_F(C, w_v_n, w_llh, w_f_n, lp.tau_g, lp.tau_a, lp.w_sign, w_F, w_G)
+    discretize_sparse(w_F, w_G, dt_ep, w_Phi, w_Gam, w_T1, w_f_cnt, w_f_idx, w_f_val)
+    csr_rows(w_Phi, w_phi_cnt, w_phi_idx, w_phi_val)
     for i in range(3):
-        w.qw[i] = lp.gyro_arw * lp.gyro_arw / dt_ep
-        w.qw[3 + i] = lp.accel_vrw * lp.accel_vrw / dt_ep
+        w_qw[i] = lp.gyro_arw * lp.gyro_arw / dt_ep
+        w_qw[3 + i] = lp.accel_vrw * lp.accel_vrw / dt_ep
     for i in range(nx):
         for k in range(nx):
-            w.Qadd[i, k] = 0.0
+            w_Qadd[i, k] = 0.0
     for i in range(9, 12):
-        w.Qadd[i, i] = lp.psd_bg * dt_ep
+        w_Qadd[i, i] = lp.psd_bg * dt_ep
     for i in range(12, 15):
-        w.Qadd[i, i] = lp.psd_ba * dt_ep
+        w_Qadd[i, i] = lp.psd_ba * dt_ep
     if nx > 15:
-        w.Qadd[15, 15] = lp.psd_k * dt_ep
-    th = w.sum_dtheta_b
+        w_Qadd[15, 15] = lp.psd_k * dt_ep
+    th = w_sum_dtheta_b
     q_att = imu.q_extra[ep, 0]
     turned = math.sqrt(th[0] * th[0] + th[1] * th[1] + th[2] * th[2])
     # a turn is a mean rate above five times the gyro's white noise over the epoch (and 0.5 deg/s):
@@ -289,44 +334,80 @@ def epoch_model(w, lp, imu, ep):
     q_vel = imu.q_extra[ep, 1]
     if q_att != 0.0 or q_vel != 0.0 or q_tilt != 0.0:
         for i in range(3):
-            w.Qadd[i, i] += q_att + (q_tilt if i < 2 else 0.0)
-            w.Qadd[3 + i, 3 + i] += q_vel
+            w_Qadd[i, i] += q_att + (q_tilt if i < 2 else 0.0)
+            w_Qadd[3 + i, 3 + i] += q_vel
 
 
 @numba.njit(cache=True)
 def predict_ukf(w, lp):
-    ukf_predict_csr(w.x, w.P, (w.phi_cnt, w.phi_idx, w.phi_val), w.Gam, w.qw, w.Qadd,
-                    (lp.sqrt_c, lp.wm0, lp.wc0, lp.wi), (w.L, w.Y, w.chi0), w.xm, w.Pm)
+    w_Gam = w.Gam
+    w_L = w.L
+    w_P = w.P
+    w_Pm = w.Pm
+    w_Qadd = w.Qadd
+    w_Y = w.Y
+    w_chi0 = w.chi0
+    w_phi_cnt = w.phi_cnt
+    w_phi_idx = w.phi_idx
+    w_phi_val = w.phi_val
+    w_qw = w.qw
+    w_x = w.x
+    w_xm = w.xm
+    ukf_predict_csr(w_x, w_P, (w_phi_cnt, w_phi_idx, w_phi_val), w_Gam, w_qw, w_Qadd,
+                    (lp.sqrt_c, lp.wm0, lp.wc0, lp.wi), (w_L, w_Y, w_chi0), w_xm, w_Pm)
 
 
 @numba.njit(cache=True)
 def predict_ekf(w, lp):
-    ekf_predict_csr(w.x, w.P, w.phi_cnt, w.phi_idx, w.phi_val, w.Gam, w.qw, w.Qadd, w.T1, w.Pm, w.xm)
+    w_Gam = w.Gam
+    w_P = w.P
+    w_Pm = w.Pm
+    w_Qadd = w.Qadd
+    w_T1 = w.T1
+    w_phi_cnt = w.phi_cnt
+    w_phi_idx = w.phi_idx
+    w_phi_val = w.phi_val
+    w_qw = w.qw
+    w_x = w.x
+    w_xm = w.xm
+    ekf_predict_csr(w_x, w_P, w_phi_cnt, w_phi_idx, w_phi_val, w_Gam, w_qw, w_Qadd, w_T1, w_Pm, w_xm)
 
 
 # --------------------------------------------------------------------------- smoother
 @numba.njit(cache=True)
 def smoother_reset(w):
     """Start a chunk at the current (corrected) epoch: C = P_node = P, a = 0, D = 0."""
-    nx = w.x.shape[0]
+    w_Cs = w.Cs
+    w_D_acc = w.D_acc
+    w_P = w.P
+    w_P_node = w.P_node
+    w_a_acc = w.a_acc
+    w_x = w.x
+    nx = w_x.shape[0]
     for i in range(nx):
-        w.a_acc[i] = 0.0
+        w_a_acc[i] = 0.0
         for k in range(nx):
-            w.P_node[i, k] = w.P[i, k]
-            w.Cs[i, k] = w.P[i, k]
-            w.D_acc[i, k] = 0.0
+            w_P_node[i, k] = w_P[i, k]
+            w_Cs[i, k] = w_P[i, k]
+            w_D_acc[i, k] = 0.0
 
 
 @numba.njit(cache=True)
 def smoother_propagate(w):
     """C <- C Phi^T."""
-    nx = w.x.shape[0]
-    Cs, Cs2 = w.Cs, w.Cs2
+    w_Cs = w.Cs
+    w_Cs2 = w.Cs2
+    w_phi_cnt = w.phi_cnt
+    w_phi_idx = w.phi_idx
+    w_phi_val = w.phi_val
+    w_x = w.x
+    nx = w_x.shape[0]
+    Cs, Cs2 = w_Cs, w_Cs2
     for i in range(nx):
         for r in range(nx):
             s = 0.0
-            for a in range(w.phi_cnt[r]):
-                s += Cs[i, w.phi_idx[r, a]] * w.phi_val[r, a]
+            for a in range(w_phi_cnt[r]):
+                s += Cs[i, w_phi_idx[r, a]] * w_phi_val[r, a]
             Cs2[i, r] = s
     for i in range(nx):
         for r in range(nx):
@@ -336,37 +417,52 @@ def smoother_propagate(w):
 @numba.njit(cache=True)
 def smoother_open_node(w, out, n):
     """At a node (before its update): J = C Pm^-1, a' = a (J dx added after the update), W."""
-    nx = w.x.shape[0]
-    chol_lower(w.Pm, w.L, nx)
-    J = out.node_J[n]
+    out_node_J = out.node_J
+    out_node_W = out.node_W
+    out_node_a = out.node_a
+    w_Cs = w.Cs
+    w_D_acc = w.D_acc
+    w_L = w.L
+    w_P_node = w.P_node
+    w_Pm = w.Pm
+    w_a_acc = w.a_acc
+    w_colv = w.colv
+    w_x = w.x
+    nx = w_x.shape[0]
+    chol_lower(w_Pm, w_L, nx)
+    J = out_node_J[n]
     for i in range(nx):
         for c in range(nx):
-            w.colv[c] = w.Cs[i, c]
-        chol_solve_vec(w.L, w.colv, w.colv, nx)
+            w_colv[c] = w_Cs[i, c]
+        chol_solve_vec(w_L, w_colv, w_colv, nx)
         for c in range(nx):
-            J[i, c] = w.colv[c]
+            J[i, c] = w_colv[c]
     for i in range(nx):
         for k in range(i + 1, nx):
-            w.D_acc[k, i] = w.D_acc[i, k]
+            w_D_acc[k, i] = w_D_acc[i, k]
     for i in range(nx):
-        out.node_a[n, i] = w.a_acc[i]
+        out.node_a[n, i] = w_a_acc[i]
         for k in range(nx):
             s = 0.0
             for c in range(nx):
-                s += J[i, c] * w.Cs[k, c]
-            out.node_W[n, i, k] = w.P_node[i, k] - w.D_acc[i, k] - s
+                s += J[i, c] * w_Cs[k, c]
+            out.node_W[n, i, k] = w_P_node[i, k] - w_D_acc[i, k] - s
 
 
 @numba.njit(cache=True)
 def smoother_close_node(w, out, n, ep):
     """After the node's update: a' += J dx; the next chunk starts here. Returns n + 1."""
-    nx = w.x.shape[0]
+    out_node_J = out.node_J
+    out_node_a = out.node_a
+    out_node_epoch = out.node_epoch
+    w_x = w.x
+    nx = w_x.shape[0]
     for i in range(nx):
         s = 0.0
         for c in range(nx):
-            s += out.node_J[n, i, c] * w.x[c]
-        out.node_a[n, i] += s
-    out.node_epoch[n + 1] = ep
+            s += out_node_J[n, i, c] * w_x[c]
+        out_node_a[n, i] += s
+    out_node_epoch[n + 1] = ep
     smoother_reset(w)
     return n + 1
 
@@ -385,79 +481,105 @@ def solve_rows_t(Lz, M, out, ms, tmp):
 @numba.njit(cache=True)
 def smoother_sums_ukf(w, ms):
     """UKF update inside a chunk: L = C Pm_prior^-1 Pxz_s; a += L u; D += L Pzz^-1 L^T; C -= L K^T."""
-    nx = w.x.shape[0]
-    Lc, Cs = w.Lc, w.Cs
+    w_Cs = w.Cs
+    w_D_acc = w.D_acc
+    w_KT = w.KT
+    w_Lc = w.Lc
+    w_Lm = w.Lm
+    w_Lp = w.Lp
+    w_Lz = w.Lz
+    w_Pxz = w.Pxz
+    w_a_acc = w.a_acc
+    w_colv = w.colv
+    w_hv = w.hv
+    w_u = w.u
+    w_x = w.x
+    nx = w_x.shape[0]
+    Lc, Cs = w_Lc, w_Cs
     for aa in range(ms):
         for i in range(nx):
-            w.colv[i] = w.Pxz[i, aa]
-        chol_solve_vec(w.Lm, w.colv, w.colv, nx)
+            w_colv[i] = w_Pxz[i, aa]
+        chol_solve_vec(w_Lm, w_colv, w_colv, nx)
         for i in range(nx):
             s = 0.0
             for c in range(nx):
-                s += Cs[i, c] * w.colv[c]
+                s += Cs[i, c] * w_colv[c]
             Lc[i, aa] = s
     for i in range(nx):
         s = 0.0
         for aa in range(ms):
-            s += Lc[i, aa] * w.u[aa]
-        w.a_acc[i] += s
-    solve_rows_t(w.Lz, Lc, w.Lp, ms, w.hv)
+            s += Lc[i, aa] * w_u[aa]
+        w_a_acc[i] += s
+    solve_rows_t(w_Lz, Lc, w_Lp, ms, w_hv)
     for i in range(nx):
         for k in range(nx):
             s2 = 0.0
             for aa in range(ms):
-                s2 += Lc[i, aa] * w.KT[aa, k]
+                s2 += Lc[i, aa] * w_KT[aa, k]
             Cs[i, k] -= s2
         for k in range(i, nx):
             s = 0.0
             for aa in range(ms):
-                s += Lc[i, aa] * w.Lp[aa, k]
-            w.D_acc[i, k] += s
+                s += Lc[i, aa] * w_Lp[aa, k]
+            w_D_acc[i, k] += s
 
 
 @numba.njit(cache=True)
 def smoother_sums_ekf(w, h, q, S):
     """EKF scalar update inside a chunk: L = C h^T; a += L nu/S; D += L L^T/S; C -= L (ph/S)^T."""
-    nx = w.x.shape[0]
+    w_Cs = w.Cs
+    w_D_acc = w.D_acc
+    w_a_acc = w.a_acc
+    w_colv = w.colv
+    w_h_idx = w.h_idx
+    w_ph = w.ph
+    w_x = w.x
+    nx = w_x.shape[0]
     hn = 0
     for k in range(nx):
         if h[k] != 0.0:
-            w.h_idx[hn] = k
+            w_h_idx[hn] = k
             hn += 1
     for i in range(nx):
         s = 0.0
         for b in range(hn):
-            s += w.Cs[i, w.h_idx[b]] * h[w.h_idx[b]]
-        w.colv[i] = s
+            s += w_Cs[i, w_h_idx[b]] * h[w_h_idx[b]]
+        w_colv[i] = s
     iS = 1.0 / S
     g = q * math.sqrt(S) * iS
     for i in range(nx):
-        w.a_acc[i] += w.colv[i] * g
-        ci = w.colv[i] * iS
+        w_a_acc[i] += w_colv[i] * g
+        ci = w_colv[i] * iS
         for k in range(nx):
-            w.Cs[i, k] -= ci * w.ph[k]
+            w_Cs[i, k] -= ci * w_ph[k]
         for k in range(i, nx):
-            w.D_acc[i, k] += ci * w.colv[k]
+            w_D_acc[i, k] += ci * w_colv[k]
 
 
 # --------------------------------------------------------------------------- Schmidt consider states
 @numba.njit(cache=True, inline="always")
 def consider_save(w, x, P, nc):
     """Keep the consider states' means and covariance rows before an optimal update."""
+    w_cons = w.cons
+    w_cons_P = w.cons_P
+    w_cons_x = w.cons_x
     for j in range(nc):
-        w.cons_x[j] = x[w.cons[j]]
+        w_cons_x[j] = x[w_cons[j]]
         for k in range(P.shape[0]):
-            w.cons_P[j, k] = P[w.cons[j], k]
+            w_cons_P[j, k] = P[w_cons[j], k]
 
 
 @numba.njit(cache=True, inline="always")
 def consider_restore(w, x, P, nc):
     """Schmidt update = the optimal one, except that consider states keep their mean and their own
     covariance block (their cross-covariances with the estimated states stay updated)."""
+    w_cons = w.cons
+    w_cons_P = w.cons_P
+    w_cons_x = w.cons_x
     for j in range(nc):
-        x[w.cons[j]] = w.cons_x[j]
+        x[w_cons[j]] = w_cons_x[j]
         for j2 in range(nc):
-            P[w.cons[j], w.cons[j2]] = w.cons_P[j, w.cons[j2]]
+            P[w_cons[j], w_cons[j2]] = w_cons_P[j, w_cons[j2]]
 
 
 # --------------------------------------------------------------------------- UKF update
@@ -465,26 +587,34 @@ def consider_restore(w, x, P, nc):
 def ukf_sigma_point(w, p, sqrt_c, naug):
     """Sigma point p of the redrawn prediction (centre, +j, -j) into w.xs and the true-state view
     (C_true = R(psi) C_nb, v_true = v_n - dv) the observations read; returns its Zs column."""
-    nx = w.xm.shape[0]
+    w_C_nb = w.C_nb
+    w_C_true = w.C_true
+    w_Lm = w.Lm
+    w_R3 = w.R3
+    w_v_n = w.v_n
+    w_v_true = w.v_true
+    w_xm = w.xm
+    w_xs = w.xs
+    nx = w_xm.shape[0]
     if p == 0:
         for i in range(nx):
-            w.xs[i] = w.xm[i]
+            w_xs[i] = w_xm[i]
         col = 0
     elif p <= nx:
         for i in range(nx):
-            w.xs[i] = w.xm[i] + sqrt_c * w.Lm[i, p - 1]
+            w_xs[i] = w_xm[i] + sqrt_c * w_Lm[i, p - 1]
         col = p
     else:
         for i in range(nx):
-            w.xs[i] = w.xm[i] - sqrt_c * w.Lm[i, p - 1 - nx]
+            w_xs[i] = w_xm[i] - sqrt_c * w_Lm[i, p - 1 - nx]
         col = naug + 1 + (p - 1 - nx)
-    x, C, Ct = w.xs, w.C_nb, w.C_true
-    rotvec_dcm_into_nb(x[0], x[1], x[2], w.R3)
+    x, C, Ct = w_xs, w_C_nb, w_C_true
+    rotvec_dcm_into_nb(x[0], x[1], x[2], w_R3)
     for i in range(3):
         for j in range(3):
-            Ct[i, j] = w.R3[i, 0] * C[0, j] + w.R3[i, 1] * C[1, j] + w.R3[i, 2] * C[2, j]
+            Ct[i, j] = w_R3[i, 0] * C[0, j] + w_R3[i, 1] * C[1, j] + w_R3[i, 2] * C[2, j]
     for i in range(3):
-        w.v_true[i] = w.v_n[i] - x[3 + i]
+        w_v_true[i] = w_v_n[i] - x[3 + i]
     return col
 
 
@@ -495,12 +625,26 @@ def ukf_update(w, m, lp, nc):
     innovation; the accepted sub-problem is solved exactly (its moments are sub-blocks).
     Leaves x_out, Pm (updated), nis, sel, and the compacted Pxz[:, :ms], Lz, u for the smoother.
     Returns ms (number accepted)."""
-    nx = w.xm.shape[0]
+    w_Lm = w.Lm
+    w_Pm = w.Pm
+    w_Pxz = w.Pxz
+    w_Pzz = w.Pzz
+    w_Zs = w.Zs
+    w_nis = w.nis
+    w_row_hi = w.row_hi
+    w_row_lo = w.row_lo
+    w_row_r = w.row_r
+    w_row_z = w.row_z
+    w_sel = w.sel
+    w_x_out = w.x_out
+    w_xm = w.xm
+    w_zhat = w.zhat
+    nx = w_xm.shape[0]
     naug = nx + N_NOISE
     npts = 2 * naug + 1
     wm0, wc0, wi, sqrt_c = lp.wm0, lp.wc0, lp.wi, lp.sqrt_c
-    Zs, zhat, Pzz, Pxz, Pm, Lm = w.Zs, w.zhat, w.Pzz, w.Pxz, w.Pm, w.Lm
-    consider_save(w, w.xm, Pm, nc)
+    Zs, zhat, Pzz, Pxz, Pm, Lm = w_Zs, w_zhat, w_Pzz, w_Pxz, w_Pm, w_Lm
+    consider_save(w, w_xm, Pm, nc)
     for a in range(m):      # the 6 noise directions leave the error state at xm
         for j in range(nx, naug):
             Zs[a, 1 + j] = Zs[a, 0]
@@ -516,7 +660,7 @@ def ukf_update(w, m, lp, nc):
             for p in range(1, npts):
                 s += wi * (Zs[a, p] - zhat[a]) * (Zs[b, p] - zhat[b])
             if a == b:
-                s += w.row_r[a]
+                s += w_row_r[a]
             Pzz[a, b] = s
             Pzz[b, a] = s
     for i in range(nx):
@@ -529,51 +673,63 @@ def ukf_update(w, m, lp, nc):
             Pxz[i, a] = s
     ms = 0
     for a in range(m):
-        q = (w.row_z[a] - zhat[a]) / math.sqrt(Pzz[a, a])
-        w.nis[a] = q
-        if q >= w.row_lo[a] and q <= w.row_hi[a]:
-            w.sel[a] = 1
+        q = (w_row_z[a] - zhat[a]) / math.sqrt(Pzz[a, a])
+        w_nis[a] = q
+        if q >= w_row_lo[a] and q <= w_row_hi[a]:
+            w_sel[a] = 1
             ms += 1
         else:
-            w.sel[a] = 0
+            w_sel[a] = 0
     for i in range(nx):
-        w.x_out[i] = w.xm[i]
+        w_x_out[i] = w_xm[i]
     if ms > 0:
         ukf_gain(w, m, ms)
-    consider_restore(w, w.x_out, Pm, nc)
+    consider_restore(w, w_x_out, Pm, nc)
     return ms
 
 
 @numba.njit(cache=True)
 def ukf_gain(w, m, ms):
     """Compact the accepted rows (in order) and apply x += Pxz Pzz^-1 nu, P -= Pxz K^T."""
-    nx = w.xm.shape[0]
-    Pzz, Pxz, Pm = w.Pzz, w.Pxz, w.Pm
+    w_KT = w.KT
+    w_Lz = w.Lz
+    w_Pm = w.Pm
+    w_Pxz = w.Pxz
+    w_Pzz = w.Pzz
+    w_hv = w.hv
+    w_row_z = w.row_z
+    w_sel = w.sel
+    w_u = w.u
+    w_x_out = w.x_out
+    w_xm = w.xm
+    w_zhat = w.zhat
+    nx = w_xm.shape[0]
+    Pzz, Pxz, Pm = w_Pzz, w_Pxz, w_Pm
     c = 0
     for a in range(m):
-        if w.sel[a] == 1:
-            w.u[c] = w.row_z[a] - w.zhat[a]
+        if w_sel[a] == 1:
+            w_u[c] = w_row_z[a] - w_zhat[a]
             for i in range(nx):
                 Pxz[i, c] = Pxz[i, a]
             c2 = 0
             for b in range(m):
-                if w.sel[b] == 1:
+                if w_sel[b] == 1:
                     Pzz[c, c2] = Pzz[a, b]
                     c2 += 1
             c += 1
-    chol_lower(Pzz, w.Lz, ms)
-    chol_solve_vec(w.Lz, w.u, w.u, ms)          # u = Pzz_s^-1 nu_s
+    chol_lower(Pzz, w_Lz, ms)
+    chol_solve_vec(w_Lz, w_u, w_u, ms)          # u = Pzz_s^-1 nu_s
     for i in range(nx):
         s = 0.0
         for a in range(ms):
-            s += Pxz[i, a] * w.u[a]
-        w.x_out[i] = w.xm[i] + s
-    solve_rows_t(w.Lz, Pxz, w.KT, ms, w.hv)      # K^T = Pzz_s^-1 Pxz_s^T
+            s += Pxz[i, a] * w_u[a]
+        w_x_out[i] = w_xm[i] + s
+    solve_rows_t(w_Lz, Pxz, w_KT, ms, w_hv)      # K^T = Pzz_s^-1 Pxz_s^T
     for i in range(nx):
         for k in range(i, nx):
             s = 0.0
             for a in range(ms):
-                s += Pxz[i, a] * w.KT[a, k]
+                s += Pxz[i, a] * w_KT[a, k]
             Pm[i, k] -= s
             if k != i:
                 Pm[k, i] = Pm[i, k]
@@ -583,16 +739,25 @@ def ukf_gain(w, m, ms):
 @numba.njit(cache=True)
 def ukf_finish(w, out, ep, m, ms, smooth_sums):
     """Flags and normalised innovations of the epoch; smoother sums; x, P <- the update."""
-    nx = w.x.shape[0]
+    out_flag = out.flag
+    out_nrm = out.nrm
+    w_P = w.P
+    w_Pm = w.Pm
+    w_nis = w.nis
+    w_row_slot = w.row_slot
+    w_sel = w.sel
+    w_x = w.x
+    w_x_out = w.x_out
+    nx = w_x.shape[0]
     for a in range(m):
-        out.nrm[ep, w.row_slot[a]] = w.nis[a]
-        out.flag[ep, w.row_slot[a]] = 1 if w.sel[a] == 1 else 2
+        out_nrm[ep, w_row_slot[a]] = w_nis[a]
+        out.flag[ep, w_row_slot[a]] = 1 if w_sel[a] == 1 else 2
     if smooth_sums and ms > 0:
         smoother_sums_ukf(w, ms)
     for i in range(nx):
-        w.x[i] = w.x_out[i]
+        w_x[i] = w_x_out[i]
         for k in range(nx):
-            w.P[i, k] = w.Pm[i, k]
+            w_P[i, k] = w_Pm[i, k]
 
 
 # --------------------------------------------------------------------------- EKF update
@@ -600,23 +765,36 @@ def ukf_finish(w, out, ep, m, ms, smooth_sums):
 def ekf_update(w, out, ep, m, nc, smooth_sums):
     """Sequential scalar updates of the m candidate rows (Jacobian rows in w.H by slot), each gated
     on its normalised innovation, Schmidt consider states held, smoother sums per accepted row."""
-    nx = w.x.shape[0]
+    out_flag = out.flag
+    out_nrm = out.nrm
+    w_H = w.H
+    w_P = w.P
+    w_Pm = w.Pm
+    w_ph = w.ph
+    w_row_hi = w.row_hi
+    w_row_lo = w.row_lo
+    w_row_r = w.row_r
+    w_row_slot = w.row_slot
+    w_row_z = w.row_z
+    w_x = w.x
+    w_xm = w.xm
+    nx = w_x.shape[0]
     for i in range(nx):
-        w.x[i] = w.xm[i]
+        w_x[i] = w_xm[i]
         for k in range(nx):
-            w.P[i, k] = w.Pm[i, k]
+            w_P[i, k] = w_Pm[i, k]
     for a in range(m):
-        o = w.row_slot[a]
-        consider_save(w, w.x, w.P, nc)
-        q, S, ok = ekf_update_scalar(w.x, w.P, w.H[o], w.row_z[a], w.row_r[a], w.row_lo[a], w.row_hi[a], w.ph,
+        o = w_row_slot[a]
+        consider_save(w, w_x, w_P, nc)
+        q, S, ok = ekf_update_scalar(w_x, w_P, w_H[o], w_row_z[a], w_row_r[a], w_row_lo[a], w_row_hi[a], w_ph,
                                      False)
-        consider_restore(w, w.x, w.P, nc)
+        consider_restore(w, w_x, w_P, nc)
         out.nrm[ep, o] = q
         out.flag[ep, o] = 1 if ok else 2
         if ok and smooth_sums:
-            smoother_sums_ekf(w, w.H[o], q, S)
+            smoother_sums_ekf(w, w_H[o], q, S)
     if m > 0:
-        symmetrize(w.P, nx)
+        symmetrize(w_P, nx)
 
 
 # --------------------------------------------------------------------------- feedback, output
@@ -624,65 +802,100 @@ def ekf_update(w, out, ep, m, nc, smooth_sums):
 def feedback(w):
     """Closed loop: apply the estimated errors to the navigator and the biases, reset the error
     state and the epoch sums."""
-    x = w.x
+    w_b_a = w.b_a
+    w_b_g = w.b_g
+    w_k_odo = w.k_odo
+    w_llh = w.llh
+    w_q_nb = w.q_nb
+    w_v_n = w.v_n
+    w_x = w.x
+    x = w_x
     nx = x.shape[0]
-    quat_rotvec_left_nb(w.q_nb, x[0], x[1], x[2])
+    quat_rotvec_left_nb(w_q_nb, x[0], x[1], x[2])
     for i in range(3):
-        w.v_n[i] -= x[3 + i]
-        w.llh[i] -= x[6 + i]
-        w.b_g[i] += x[9 + i]
-        w.b_a[i] += x[12 + i]
+        w_v_n[i] -= x[3 + i]
+        w_llh[i] -= x[6 + i]
+        w_b_g[i] += x[9 + i]
+        w_b_a[i] += x[12 + i]
     if nx > 15:
-        w.k_odo[0] += x[15]
+        w_k_odo[0] += x[15]
 
 
 @numba.njit(cache=True)
 def epoch_reset(w, dt):
     """After storing: the bias change applies to the previous increments too; zero x and sums."""
-    x = w.x
+    w_dtheta_prev = w.dtheta_prev
+    w_dvel_prev = w.dvel_prev
+    w_sum_dt = w.sum_dt
+    w_sum_dtheta_b = w.sum_dtheta_b
+    w_sum_dvel_b = w.sum_dvel_b
+    w_sum_v_dt = w.sum_v_dt
+    w_x = w.x
+    x = w_x
     for i in range(3):
-        w.dtheta_prev[i] -= x[9 + i] * dt
-        w.dvel_prev[i] -= x[12 + i] * dt
+        w_dtheta_prev[i] -= x[9 + i] * dt
+        w_dvel_prev[i] -= x[12 + i] * dt
     for i in range(x.shape[0]):
         x[i] = 0.0
     for i in range(3):
-        w.sum_dvel_b[i] = 0.0
-        w.sum_v_dt[i] = 0.0
-        w.sum_dtheta_b[i] = 0.0
-    w.sum_dt[0] = 0.0
+        w_sum_dvel_b[i] = 0.0
+        w_sum_v_dt[i] = 0.0
+        w_sum_dtheta_b[i] = 0.0
+    w_sum_dt[0] = 0.0
 
 
 @numba.njit(cache=True)
 def store(w, out, ep):
+    out_bias = out.bias
+    out_dP = out.dP
+    out_dx = out.dx
+    out_nav = out.nav
+    w_P = w.P
+    w_b_a = w.b_a
+    w_b_g = w.b_g
+    w_k_odo = w.k_odo
+    w_llh = w.llh
+    w_q_nb = w.q_nb
+    w_v_n = w.v_n
+    w_x = w.x
     for i in range(4):
-        out.nav[ep, i] = w.q_nb[i]
+        out_nav[ep, i] = w_q_nb[i]
     for i in range(3):
-        out.nav[ep, 4 + i] = w.v_n[i]
-        out.nav[ep, 7 + i] = w.llh[i]
-        out.bias[ep, i] = w.b_g[i]
-        out.bias[ep, 3 + i] = w.b_a[i]
-    out.bias[ep, 6] = w.k_odo[0]
-    for i in range(w.x.shape[0]):
-        out.dx[ep, i] = w.x[i]
-        out.dP[ep, i] = w.P[i, i]
+        out.nav[ep, 4 + i] = w_v_n[i]
+        out.nav[ep, 7 + i] = w_llh[i]
+        out.bias[ep, i] = w_b_g[i]
+        out.bias[ep, 3 + i] = w_b_a[i]
+    out.bias[ep, 6] = w_k_odo[0]
+    for i in range(w_x.shape[0]):
+        out.dx[ep, i] = w_x[i]
+        out.dP[ep, i] = w_P[i, i]
 
 
 @numba.njit(cache=True)
 def loop_start(w, init, out, lp, imu):
     """Navigator and covariance from the initial state; epoch 0 stored; first smoother chunk."""
-    nx = w.x.shape[0]
+    out_node_epoch = out.node_epoch
+    w_P = w.P
+    w_b_a = w.b_a
+    w_b_g = w.b_g
+    w_k_odo = w.k_odo
+    w_llh = w.llh
+    w_q_nb = w.q_nb
+    w_v_n = w.v_n
+    w_x = w.x
+    nx = w_x.shape[0]
     for i in range(4):
-        w.q_nb[i] = init.q_nb[i]
+        w_q_nb[i] = init.q_nb[i]
     for i in range(3):
-        w.v_n[i] = init.v_n[i]
-        w.llh[i] = init.llh[i]
-        w.b_g[i] = init.bias[i]
-        w.b_a[i] = init.bias[3 + i]
-    w.k_odo[0] = init.bias[6]
+        w_v_n[i] = init.v_n[i]
+        w_llh[i] = init.llh[i]
+        w_b_g[i] = init.bias[i]
+        w_b_a[i] = init.bias[3 + i]
+    w_k_odo[0] = init.bias[6]
     for i in range(nx):
-        w.x[i] = 0.0
+        w_x[i] = 0.0
         for k in range(nx):
-            w.P[i, k] = init.P[i, k]
+            w_P[i, k] = init.P[i, k]
     store(w, out, 0)
     if lp.node_every > 0:
         out.node_epoch[0] = 0
@@ -695,39 +908,55 @@ def readmit_rows(w, m, lp):
     """A row of a gated observation (``Observation.readmit``) that has been rejected for longer than
     lp.gate_max_reject_s is the filter's problem, not the sensor's: accept it again with its variance
     inflated lp.gate_readmit_inflation times (its covariance then pulls the filter back)."""
+    w_readmit = w.readmit
+    w_rej_s = w.rej_s
+    w_row_hi = w.row_hi
+    w_row_lo = w.row_lo
+    w_row_r = w.row_r
+    w_row_readmit = w.row_readmit
+    w_row_slot = w.row_slot
+    w_slot_obs = w.slot_obs
     for a in range(m):
-        sl = w.row_slot[a]
-        w.row_readmit[a] = 1 if w.row_lo[a] == -1e300 else 0      # re-admitted by its own module (odometer)
-        if w.readmit[w.slot_obs[sl]] == 1 and w.rej_s[sl] > lp.gate_max_reject_s:
-            w.row_r[a] *= lp.gate_readmit_inflation
-            w.row_lo[a] = -1e300
-            w.row_hi[a] = 1e300
-            w.row_readmit[a] = 1
+        sl = w_row_slot[a]
+        w_row_readmit[a] = 1 if w_row_lo[a] == -1e300 else 0      # re-admitted by its own module (odometer)
+        if w_readmit[w_slot_obs[sl]] == 1 and w_rej_s[sl] > lp.gate_max_reject_s:
+            w_row_r[a] *= lp.gate_readmit_inflation
+            w_row_lo[a] = -1e300
+            w_row_hi[a] = 1e300
+            w_row_readmit[a] = 1
 
 
 @numba.njit(cache=True)
 def mark_readmitted(w, out, ep, m):
     """Flag 3 (used after a re-admission) for the epoch's re-admitted rows that were used, so the
     health report can say that a gate was forced open (after every bookkeeping that reads flag 1)."""
+    out_flag = out.flag
+    w_row_readmit = w.row_readmit
+    w_row_slot = w.row_slot
     for a in range(m):
-        sl = w.row_slot[a]
-        if w.row_readmit[a] == 1 and out.flag[ep, sl] == 1:
+        sl = w_row_slot[a]
+        if w_row_readmit[a] == 1 and out.flag[ep, sl] == 1:
             out.flag[ep, sl] = 3
 
 
 @numba.njit(cache=True)
 def rejection_timers(w, out, ep):
     """Per slot: seconds of continuous rejection (reset when the slot is used)."""
-    for sl in range(w.rej_s.shape[0]):
-        f = out.flag[ep, sl]
+    out_flag = out.flag
+    w_rej_s = w.rej_s
+    w_sum_dt = w.sum_dt
+    for sl in range(w_rej_s.shape[0]):
+        f = out_flag[ep, sl]
         if f == 1 or f == 3:
-            w.rej_s[sl] = 0.0
+            w_rej_s[sl] = 0.0
         elif f == 2:
-            w.rej_s[sl] += w.sum_dt[0]
+            w_rej_s[sl] += w_sum_dt[0]
 
 
 @numba.njit(cache=True)
 def clear_epoch_outputs(out, ep):
-    for a in range(out.flag.shape[1]):
-        out.flag[ep, a] = 0
-        out.nrm[ep, a] = 0.0
+    out_flag = out.flag
+    out_nrm = out.nrm
+    for a in range(out_flag.shape[1]):
+        out_flag[ep, a] = 0
+        out_nrm[ep, a] = 0.0

@@ -53,32 +53,41 @@ def enabled(cfg) -> bool:
 
 @numba.njit(cache=True)
 def candidates(ep, w, data, par, slot0, aux0, mem0, m):
+    w_llh = w.llh
+    w_row_hi = w.row_hi
+    w_row_lo = w.row_lo
+    w_row_r = w.row_r
+    w_row_slot = w.row_slot
+    w_row_z = w.row_z
     mark, sig, ok = data
     if not ok[ep]:
         return m
-    llh = w.llh
+    llh = w_llh
     mr, nr = radii_nb(llh[0])
     for i in range(3):
-        w.row_slot[m + i] = slot0 + i
-        w.row_z[m + i] = llh[i] - mark[ep, i]
-        w.row_lo[m + i] = -par.gate
-        w.row_hi[m + i] = par.gate
-    w.row_r[m] = (sig[ep, 0] / (mr + llh[2])) ** 2
-    w.row_r[m + 1] = (sig[ep, 1] / ((nr + llh[2]) * math.cos(llh[0]))) ** 2
-    w.row_r[m + 2] = sig[ep, 2] ** 2
+        w_row_slot[m + i] = slot0 + i
+        w_row_z[m + i] = llh[i] - mark[ep, i]
+        w_row_lo[m + i] = -par.gate
+        w_row_hi[m + i] = par.gate
+    w_row_r[m] = (sig[ep, 0] / (mr + llh[2])) ** 2
+    w_row_r[m + 1] = (sig[ep, 1] / ((nr + llh[2]) * math.cos(llh[0]))) ** 2
+    w_row_r[m + 2] = sig[ep, 2] ** 2
     return m + 3
 
 
 @numba.njit(cache=True)
 def predict(w, slot0, aux0):
+    w_hv = w.hv
+    w_xs = w.xs
     for i in range(3):
-        w.hv[slot0 + i] = w.xs[6 + i]
+        w_hv[slot0 + i] = w_xs[6 + i]
 
 
 @numba.njit(cache=True)
 def jacobian(w, slot0, aux0):
+    w_H = w.H
     for i in range(3):
-        w.H[slot0 + i, 6 + i] = 1.0
+        w_H[slot0 + i, 6 + i] = 1.0
 
 
 OBSERVATION = Observation(

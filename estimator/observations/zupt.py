@@ -64,29 +64,38 @@ def params(cfg, ctx):
 
 @numba.njit(cache=True)
 def candidates(ep, w, data, par, slot0, aux0, mem0, m):
+    w_row_hi = w.row_hi
+    w_row_lo = w.row_lo
+    w_row_r = w.row_r
+    w_row_slot = w.row_slot
+    w_row_z = w.row_z
+    w_v_n = w.v_n
     (still,) = data
     if not still[ep]:
         return m
     for i in range(3):
-        w.row_slot[m] = slot0 + i
-        w.row_z[m] = w.v_n[i]
-        w.row_r[m] = par.var
-        w.row_lo[m] = -par.gate
-        w.row_hi[m] = par.gate
+        w_row_slot[m] = slot0 + i
+        w_row_z[m] = w_v_n[i]
+        w_row_r[m] = par.var
+        w_row_lo[m] = -par.gate
+        w_row_hi[m] = par.gate
         m += 1
     return m
 
 
 @numba.njit(cache=True)
 def predict(w, slot0, aux0):
+    w_hv = w.hv
+    w_xs = w.xs
     for i in range(3):
-        w.hv[slot0 + i] = w.xs[3 + i]
+        w_hv[slot0 + i] = w_xs[3 + i]
 
 
 @numba.njit(cache=True)
 def jacobian(w, slot0, aux0):
+    w_H = w.H
     for i in range(3):
-        w.H[slot0 + i, 3 + i] = 1.0
+        w_H[slot0 + i, 3 + i] = 1.0
 
 
 OBSERVATION = Observation(
