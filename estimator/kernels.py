@@ -38,8 +38,9 @@ _LOADED: dict = {}
 _LOCK = threading.Lock()          # one generation / import per kernel, also with threaded workers (dask)
 _DEPENDS = ("stages.py", "ukf.py", "ekf.py", "errormodel.py", "filter_linalg.py", "mechanization.py",
             "loop_template.py", "kernels.py")
-# first-use compile time measured by benchmarks/bench_compile.py on a 2-core machine (idle)
-EXPECTED_COMPILE_S = {"ukf": 25, "ekf": 20}
+# first-use compile time of a whole `pigtwin estimate` (UKF), benchmarks/bench_compile.py on an idle 2-core
+# machine (AMD EPYC, 2026-12-16): 52 s; the EKF path was not measured separately
+EXPECTED_COMPILE_S = {"ukf": 50, "ekf": 50}
 
 
 def kernel_dir() -> Path:
