@@ -30,8 +30,11 @@ def test_matrix_is_fixed_and_covers_the_ranges():
 
 
 def test_what_the_user_writes():
-    assert sg.run_estimator(False) == {"filter": "ekf", "smooth": True}
+    # pigtwin's processing (README), no noise file and no initial sigmas: the datasheet rule does the rest
+    assert sg.run_estimator(False) == {"filter": "ekf", "smooth": True, "heading_consider": True}
     assert sg.run_estimator(True) == {"filter": "ekf", "smooth": True, "marker_adjust": True, "heading_consider": True}
+    for survey in (False, True):
+        assert not {"noise", "noise_file", "initial"} & set(sg.run_estimator(survey))
     s = sg.run_sensors("adis16465-like", True, 250.0)
     assert s["imu"] == "adis16465-like" and s["markers"]["arclengths_m"] == [sg.LAUNCHER_S_M, 250.0]
     assert "markers" not in sg.run_sensors("adis16465-like", False, 250.0)
