@@ -137,7 +137,7 @@ def kernel_source(lay: Layout, filt: str) -> str:
 def _dependency_hash(lay: Layout, text: str) -> str:
     h = hashlib.sha256(text.encode())
     here = Path(__file__).resolve().parent
-    files = [here / f for f in _DEPENDS] + [here / "observations" / "base.py"]
+    files = [here / f for f in _DEPENDS] + [here / "observations" / "base.py", here / "observations" / "_util.py"]
     import navcore.nbgeo
     files.append(Path(navcore.nbgeo.__file__))
     for o in lay.observations:

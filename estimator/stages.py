@@ -340,37 +340,13 @@ def epoch_model(w, lp, imu, ep):
 
 @numba.njit(cache=True)
 def predict_ukf(w, lp):
-    w_Gam = w.Gam
-    w_L = w.L
-    w_P = w.P
-    w_Pm = w.Pm
-    w_Qadd = w.Qadd
-    w_Y = w.Y
-    w_chi0 = w.chi0
-    w_phi_cnt = w.phi_cnt
-    w_phi_idx = w.phi_idx
-    w_phi_val = w.phi_val
-    w_qw = w.qw
-    w_x = w.x
-    w_xm = w.xm
-    ukf_predict_csr(w_x, w_P, (w_phi_cnt, w_phi_idx, w_phi_val), w_Gam, w_qw, w_Qadd,
-                    (lp.sqrt_c, lp.wm0, lp.wc0, lp.wi), (w_L, w_Y, w_chi0), w_xm, w_Pm)
+    ukf_predict_csr(w.x, w.P, (w.phi_cnt, w.phi_idx, w.phi_val), w.Gam, w.qw, w.Qadd,
+                    (lp.sqrt_c, lp.wm0, lp.wc0, lp.wi), (w.L, w.Y, w.chi0), w.xm, w.Pm)
 
 
 @numba.njit(cache=True)
 def predict_ekf(w, lp):
-    w_Gam = w.Gam
-    w_P = w.P
-    w_Pm = w.Pm
-    w_Qadd = w.Qadd
-    w_T1 = w.T1
-    w_phi_cnt = w.phi_cnt
-    w_phi_idx = w.phi_idx
-    w_phi_val = w.phi_val
-    w_qw = w.qw
-    w_x = w.x
-    w_xm = w.xm
-    ekf_predict_csr(w_x, w_P, w_phi_cnt, w_phi_idx, w_phi_val, w_Gam, w_qw, w_Qadd, w_T1, w_Pm, w_xm)
+    ekf_predict_csr(w.x, w.P, w.phi_cnt, w.phi_idx, w.phi_val, w.Gam, w.qw, w.Qadd, w.T1, w.Pm, w.xm)
 
 
 # --------------------------------------------------------------------------- smoother

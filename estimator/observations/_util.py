@@ -1,6 +1,7 @@
 """Small helpers shared by the observation modules' Python side."""
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 
@@ -37,3 +38,15 @@ def odometer_speed(ctx):
             v, okv = np.zeros(n_ep), np.zeros(n_ep, bool)
         ctx.cache["odometer_speed"] = (v, okv)
     return ctx.cache["odometer_speed"]
+
+
+@numba.njit(cache=True, inline="always")
+def add_row(w, m, slot, z, r, lo, hi):
+    """Append candidate row m of an epoch (slot, innovation reference z, variance r, gate [lo, hi]
+    in normalised-innovation units); returns m + 1."""
+    w.row_slot[m] = slot
+    w.row_z[m] = z
+    w.row_r[m] = r
+    w.row_lo[m] = lo
+    w.row_hi[m] = hi
+    return m + 1

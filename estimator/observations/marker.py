@@ -16,7 +16,7 @@ import numpy as np
 
 from navcore.nbgeo import radii_nb
 
-from ._util import get
+from ._util import add_row, get
 from .base import Observation
 
 MarkerPar = namedtuple("MarkerPar", "gate")
@@ -53,26 +53,15 @@ def enabled(cfg) -> bool:
 
 @numba.njit(cache=True)
 def candidates(ep, w, data, par, slot0, aux0, mem0, m):
-    w_llh = w.llh
-    w_row_hi = w.row_hi
-    w_row_lo = w.row_lo
-    w_row_r = w.row_r
-    w_row_slot = w.row_slot
-    w_row_z = w.row_z
     mark, sig, ok = data
     if not ok[ep]:
         return m
-    llh = w_llh
+    llh = w.llh
     mr, nr = radii_nb(llh[0])
+    r = ((sig[ep, 0] / (mr + llh[2])) ** 2, (sig[ep, 1] / ((nr + llh[2]) * math.cos(llh[0]))) ** 2, sig[ep, 2] ** 2)
     for i in range(3):
-        w_row_slot[m + i] = slot0 + i
-        w_row_z[m + i] = llh[i] - mark[ep, i]
-        w_row_lo[m + i] = -par.gate
-        w_row_hi[m + i] = par.gate
-    w_row_r[m] = (sig[ep, 0] / (mr + llh[2])) ** 2
-    w_row_r[m + 1] = (sig[ep, 1] / ((nr + llh[2]) * math.cos(llh[0]))) ** 2
-    w_row_r[m + 2] = sig[ep, 2] ** 2
-    return m + 3
+        m = add_row(w, m, slot0 + i, llh[i] - mark[ep, i], r[i], -par.gate, par.gate)
+    return m
 
 
 @numba.njit(cache=True)

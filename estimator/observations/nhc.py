@@ -10,6 +10,7 @@ from collections import namedtuple
 import numba
 import numpy as np
 
+from ._util import add_row
 from .base import Observation
 from .odometer import body_velocity_rows
 
@@ -27,41 +28,23 @@ def params(cfg, ctx):
 
 @numba.njit(cache=True)
 def candidates(ep, w, data, par, slot0, aux0, mem0, m):
-    w_C_nb = w.C_nb
-    w_row_hi = w.row_hi
-    w_row_lo = w.row_lo
-    w_row_r = w.row_r
-    w_row_slot = w.row_slot
-    w_row_z = w.row_z
-    w_v_n = w.v_n
-    C, v = w_C_nb, w_v_n
+    C, v = w.C_nb, w.v_n
     vby = C[0, 1] * v[0] + C[1, 1] * v[1] + C[2, 1] * v[2]
     vbz = C[0, 2] * v[0] + C[1, 2] * v[1] + C[2, 2] * v[2]
-    for k in range(2):
-        w_row_slot[m + k] = slot0 + k
-        w_row_r[m + k] = par.var
-        w_row_lo[m + k] = -par.gate
-        w_row_hi[m + k] = par.gate
-    w_row_z[m] = vby
-    w_row_z[m + 1] = vbz
-    return m + 2
+    m = add_row(w, m, slot0, vby, par.var, -par.gate, par.gate)
+    return add_row(w, m, slot0 + 1, vbz, par.var, -par.gate, par.gate)
 
 
 @numba.njit(cache=True)
 def predict(w, slot0, aux0):
     """v_{y,z}^b(C_nb, v_n) - v_{y,z}^b(C_true, v_true)."""
-    w_C_nb = w.C_nb
-    w_C_true = w.C_true
-    w_hv = w.hv
-    w_v_n = w.v_n
-    w_v_true = w.v_true
-    C, v, Ct, vt = w_C_nb, w_v_n, w_C_true, w_v_true
+    C, v, Ct, vt = w.C_nb, w.v_n, w.C_true, w.v_true
     bc1 = C[0, 1] * v[0] + C[1, 1] * v[1] + C[2, 1] * v[2]
     bc2 = C[0, 2] * v[0] + C[1, 2] * v[1] + C[2, 2] * v[2]
     bt1 = Ct[0, 1] * vt[0] + Ct[1, 1] * vt[1] + Ct[2, 1] * vt[2]
     bt2 = Ct[0, 2] * vt[0] + Ct[1, 2] * vt[1] + Ct[2, 2] * vt[2]
-    w_hv[slot0] = bc1 - bt1
-    w_hv[slot0 + 1] = bc2 - bt2
+    w.hv[slot0] = bc1 - bt1
+    w.hv[slot0 + 1] = bc2 - bt2
 
 
 @numba.njit(cache=True)

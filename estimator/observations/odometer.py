@@ -16,7 +16,7 @@ from collections import namedtuple
 
 import numba
 
-from ._util import odometer_speed
+from ._util import add_row, odometer_speed
 from .base import Observation
 
 OdometerPar = namedtuple("OdometerPar", "var gate_lo gate_hi max_reject_s readmit_inflation lever_y lever_z")
@@ -37,51 +37,28 @@ def params(cfg, ctx):
 
 @numba.njit(cache=True)
 def candidates(ep, w, data, par, slot0, aux0, mem0, m):
-    w_C_nb = w.C_nb
-    w_k_odo = w.k_odo
-    w_mem = w.mem
-    w_row_hi = w.row_hi
-    w_row_lo = w.row_lo
-    w_row_r = w.row_r
-    w_row_slot = w.row_slot
-    w_row_z = w.row_z
-    w_sum_dt = w.sum_dt
-    w_sum_dtheta_b = w.sum_dtheta_b
-    w_sum_v_dt = w.sum_v_dt
     odo_v, odo_ok = data
     if not odo_ok[ep]:
         return m
-    C, v, dt_ep = w_C_nb, w_sum_v_dt, w_sum_dt[0]
+    C, v, dt_ep = w.C_nb, w.sum_v_dt, w.sum_dt[0]
     vb0 = (C[0, 0] * v[0] + C[1, 0] * v[1] + C[2, 0] * v[2]) / dt_ep
     # wheel contact point: v_b + omega_b x r (in reverse time v and omega both change sign)
-    wxr = (w_sum_dtheta_b[1] * par.lever_z - w_sum_dtheta_b[2] * par.lever_y) / dt_ep
-    w_row_slot[m] = slot0
-    w_row_z[m] = vb0 + wxr - odo_v[ep] / (1.0 + w_k_odo[0])
-    w_row_r[m] = par.var
-    w_row_lo[m] = par.gate_lo
-    w_row_hi[m] = par.gate_hi
-    if w_mem[mem0 + MEM_REJECTED_S] > par.max_reject_s:
+    wxr = (w.sum_dtheta_b[1] * par.lever_z - w.sum_dtheta_b[2] * par.lever_y) / dt_ep
+    z = vb0 + wxr - odo_v[ep] / (1.0 + w.k_odo[0])
+    if w.mem[mem0 + MEM_REJECTED_S] > par.max_reject_s:
         # rejected for too long: re-admit with inflated variance (divergence guard)
-        w_row_r[m] *= par.readmit_inflation
-        w_row_lo[m] = -1e300
-        w_row_hi[m] = 1e300
-    return m + 1
+        return add_row(w, m, slot0, z, par.var * par.readmit_inflation, -1e300, 1e300)
+    return add_row(w, m, slot0, z, par.var, par.gate_lo, par.gate_hi)
 
 
 @numba.njit(cache=True)
 def predict(w, slot0, aux0):
     """v_x^b(C_nb, v_n) - (1 + dk) v_x^b(C_true, v_true)."""
-    w_C_nb = w.C_nb
-    w_C_true = w.C_true
-    w_hv = w.hv
-    w_v_n = w.v_n
-    w_v_true = w.v_true
-    w_xs = w.xs
-    C, v, Ct, vt, x = w_C_nb, w_v_n, w_C_true, w_v_true, w_xs
+    C, v, Ct, vt, x = w.C_nb, w.v_n, w.C_true, w.v_true, w.xs
     dk = x[15] if x.shape[0] > 15 else 0.0
     bc0 = C[0, 0] * v[0] + C[1, 0] * v[1] + C[2, 0] * v[2]
     bt0 = Ct[0, 0] * vt[0] + Ct[1, 0] * vt[1] + Ct[2, 0] * vt[2]
-    w_hv[slot0] = bc0 - (1.0 + dk) * bt0
+    w.hv[slot0] = bc0 - (1.0 + dk) * bt0
 
 
 @numba.njit(cache=True)
@@ -107,25 +84,19 @@ def body_velocity_rows(w, slot0, axis0, n_axes):
 
 @numba.njit(cache=True)
 def jacobian(w, slot0, aux0):
-    w_C_nb = w.C_nb
-    w_H = w.H
-    w_v_n = w.v_n
     body_velocity_rows(w, slot0, 0, 1)
-    if w_H.shape[1] > 15:
-        C, v = w_C_nb, w_v_n
-        w_H[slot0, 15] = -(C[0, 0] * v[0] + C[1, 0] * v[1] + C[2, 0] * v[2])
+    if w.H.shape[1] > 15:
+        C, v = w.C_nb, w.v_n
+        w.H[slot0, 15] = -(C[0, 0] * v[0] + C[1, 0] * v[1] + C[2, 0] * v[2])
 
 
 @numba.njit(cache=True)
 def after_update(ep, w, out, par, slot0, mem0):
-    out_flag = out.flag
-    w_mem = w.mem
-    w_sum_dt = w.sum_dt
-    f = out_flag[ep, slot0]
+    f = out.flag[ep, slot0]
     if f == 2:
-        w_mem[mem0 + MEM_REJECTED_S] += w_sum_dt[0]
+        w.mem[mem0 + MEM_REJECTED_S] += w.sum_dt[0]
     elif f == 1:
-        w_mem[mem0 + MEM_REJECTED_S] = 0.0
+        w.mem[mem0 + MEM_REJECTED_S] = 0.0
 
 
 OBSERVATION = Observation(

@@ -26,7 +26,7 @@ import numpy as np
 
 from navcore import rotations as rot
 
-from ._util import get, interp_ok
+from ._util import add_row, get, interp_ok
 from .base import Observation
 
 PendulumPar = namedtuple("PendulumPar", "var_b1 var_b2 gate")
@@ -95,16 +95,8 @@ def _atan2_small(y, x):
 
 @numba.njit(cache=True)
 def candidates(ep, w, data, par, slot0, aux0, mem0, m):
-    w_C_nb = w.C_nb
-    w_aux = w.aux
-    w_row_hi = w.row_hi
-    w_row_lo = w.row_lo
-    w_row_r = w.row_r
-    w_row_slot = w.row_slot
-    w_row_z = w.row_z
-    w_v_n = w.v_n
     pend, pend_ok = data
-    C, v, u = w_C_nb, w_v_n, w_aux
+    C, v, u = w.C_nb, w.v_n, w.aux
     if pend.shape[1] >= 5:
         # u = a_b / g = (a_x, omega_z v_x, -omega_y v_x) / g with the navigator's forward speed
         vbx = (C[0, 0] * v[0] + C[1, 0] * v[1] + C[2, 0] * v[2]) / PEND_G
@@ -115,41 +107,29 @@ def candidates(ep, w, data, par, slot0, aux0, mem0, m):
         return m
     b1c = math.atan2(C[2, 0] + u[aux0], C[2, 2] + u[aux0 + 2])
     b2c = math.atan2(C[2, 1] + u[aux0 + 1], C[2, 2] + u[aux0 + 2])
-    w_row_z[m] = (pend[ep, 0] - b1c + math.pi) % (2.0 * math.pi) - math.pi
-    w_row_z[m + 1] = (pend[ep, 1] - b2c + math.pi) % (2.0 * math.pi) - math.pi
-    w_row_r[m] = par.var_b1
-    w_row_r[m + 1] = par.var_b2
-    for k in range(2):
-        w_row_slot[m + k] = slot0 + k
-        w_row_lo[m + k] = -par.gate
-        w_row_hi[m + k] = par.gate
-    return m + 2
+    z1 = (pend[ep, 0] - b1c + math.pi) % (2.0 * math.pi) - math.pi
+    z2 = (pend[ep, 1] - b2c + math.pi) % (2.0 * math.pi) - math.pi
+    m = add_row(w, m, slot0, z1, par.var_b1, -par.gate, par.gate)
+    return add_row(w, m, slot0 + 1, z2, par.var_b2, -par.gate, par.gate)
 
 
 @numba.njit(cache=True)
 def predict(w, slot0, aux0):
     """B(C_true) - B(C_nb) as one atan2 of the angle difference (accurate to an ulp of the
     difference itself, which matters for alpha = 0.01 sigma points)."""
-    w_C_nb = w.C_nb
-    w_C_true = w.C_true
-    w_aux = w.aux
-    w_hv = w.hv
-    C, Ct, u = w_C_nb, w_C_true, w_aux
+    C, Ct, u = w.C_nb, w.C_true, w.aux
     ux, uy, uz = u[aux0], u[aux0 + 1], u[aux0 + 2]
     at, bt, ac, bcc = Ct[2, 0] + ux, Ct[2, 2] + uz, C[2, 0] + ux, C[2, 2] + uz
-    w_hv[slot0] = _atan2_small(at * bcc - bt * ac, bt * bcc + at * ac)
+    w.hv[slot0] = _atan2_small(at * bcc - bt * ac, bt * bcc + at * ac)
     at, ac = Ct[2, 1] + uy, C[2, 1] + uy
-    w_hv[slot0 + 1] = _atan2_small(at * bcc - bt * ac, bt * bcc + at * ac)
+    w.hv[slot0 + 1] = _atan2_small(at * bcc - bt * ac, bt * bcc + at * ac)
 
 
 @numba.njit(cache=True)
 def jacobian(w, slot0, aux0):
     """d/dpsi of atan2(Ct[2,0] + u_x, Ct[2,2] + u_z) with Ct = (I + [psi x]) C: row 2 of
     [psi x] C is (-psi_n) C[0,:] + psi_e C[1,:]."""
-    w_C_nb = w.C_nb
-    w_H = w.H
-    w_aux = w.aux
-    C, u, H = w_C_nb, w_aux, w_H
+    C, u, H = w.C_nb, w.aux, w.H
     a, b = C[2, 0] + u[aux0], C[2, 2] + u[aux0 + 2]
     den = a * a + b * b
     H[slot0, 0] = (b * C[1, 0] - a * C[1, 2]) / den

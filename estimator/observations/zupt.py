@@ -14,7 +14,7 @@ from collections import namedtuple
 import numba
 import numpy as np
 
-from ._util import get, odometer_speed
+from ._util import add_row, get, odometer_speed
 from .base import Observation
 
 ZuptPar = namedtuple("ZuptPar", "var gate")
@@ -64,22 +64,12 @@ def params(cfg, ctx):
 
 @numba.njit(cache=True)
 def candidates(ep, w, data, par, slot0, aux0, mem0, m):
-    w_row_hi = w.row_hi
-    w_row_lo = w.row_lo
-    w_row_r = w.row_r
-    w_row_slot = w.row_slot
-    w_row_z = w.row_z
-    w_v_n = w.v_n
     (still,) = data
     if not still[ep]:
         return m
+    v = w.v_n
     for i in range(3):
-        w_row_slot[m] = slot0 + i
-        w_row_z[m] = w_v_n[i]
-        w_row_r[m] = par.var
-        w_row_lo[m] = -par.gate
-        w_row_hi[m] = par.gate
-        m += 1
+        m = add_row(w, m, slot0 + i, v[i], par.var, -par.gate, par.gate)
     return m
 
 
