@@ -21,9 +21,10 @@ import numpy as np
 from navcore.nbgeo import dcm_nb, euler_nb, quat_from_rotvec_nb, quat_mul_nb
 
 from .mechanization import NavState, _nav_rates
+from navcore.jit import jit
 
 
-@numba.njit(cache=True)
+@jit
 def _dr_loop(time_s, dtheta, dist, gb, q0, llh0, out_llh, out_v, out_q, out_e):
     n = time_s.shape[0]
     qx, qy, qz, qw = q0[0], q0[1], q0[2], q0[3]

@@ -14,10 +14,11 @@ import numba
 import numpy as np
 
 from .filter_linalg import csr_rows
+from navcore.jit import jit
 
 
 
-@numba.njit(cache=True)
+@jit
 def ekf_predict(x, P, Phi, Gam, qw, Qadd, T1, Pm, xm):
     """xm = Phi x; Pm = Phi P Phi^T + Gam diag(qw) Gam^T + Qadd (T1: nx x nx scratch)."""
     nx = x.shape[0]
@@ -28,7 +29,7 @@ def ekf_predict(x, P, Phi, Gam, qw, Qadd, T1, Pm, xm):
     ekf_predict_csr(x, P, cnt, idx, val, Gam, qw, Qadd, T1, Pm, xm)
 
 
-@numba.njit(cache=True)
+@jit
 def ekf_predict_csr(x, P, cnt, idx, val, Gam, qw, Qadd, T1, Pm, xm):
     """``ekf_predict`` with Phi given as row lists (cnt, idx, val) of its nonzeros."""
     nx = x.shape[0]
@@ -58,7 +59,7 @@ def ekf_predict_csr(x, P, cnt, idx, val, Gam, qw, Qadd, T1, Pm, xm):
             Pm[j, i] = s
 
 
-@numba.njit(cache=True)
+@jit
 def ekf_update_scalar(x, P, h, z, r, gate_lo, gate_hi, ph, force):
     """One scalar update with Jacobian row h (length nx), measurement z (innovation z - h x),
     variance r. Returns (normalised innovation, S, accepted). ph receives P h^T (kept for the

@@ -48,13 +48,14 @@ from navcore.nbgeo import OMEGA_IE as _W
 from navcore.nbgeo import normal_gravity_nb, radii_nb
 
 from .filter_linalg import csr_rows
+from navcore.jit import jit
 
 STATE_NAMES = ("psi_e", "psi_n", "psi_u", "dv_e", "dv_n", "dv_u", "dlat", "dlon", "dh",
                "eps_x", "eps_y", "eps_z", "nabla_x", "nabla_y", "nabla_z", "dk_odo")
 CONSIDER_STATES = (2, 11)   # psi_u (heading), eps_z (z-gyro bias): the Schmidt consider states
 
 
-@numba.njit(cache=True)
+@jit
 def error_model_F(C, v, llh, f_n, tau_g, tau_a, w_sign, F, G):
     """Continuous-time F (nx x nx) and G (nx x 6) at the computed state; F and G are overwritten.
 
@@ -128,7 +129,7 @@ def error_model_F(C, v, llh, f_n, tau_g, tau_a, w_sign, F, G):
             F[i, i] = -1.0 / tau_a
 
 
-@numba.njit(cache=True)
+@jit
 def discretize(F, G, dt, Phi, Gam, work):
     """Phi = I + F dt + F^2 dt^2/2 and Gam = (I + F dt/2) G dt (work: nx x nx scratch).
 
@@ -141,7 +142,7 @@ def discretize(F, G, dt, Phi, Gam, work):
     discretize_sparse(F, G, dt, Phi, Gam, work, cnt, idx, val)
 
 
-@numba.njit(cache=True)
+@jit
 def discretize_sparse(F, G, dt, Phi, Gam, work, cnt, idx, val):
     """``discretize`` with caller-provided row-list scratch (cnt, idx, val: nx, nx x nx, nx x nx)."""
     nx = F.shape[0]

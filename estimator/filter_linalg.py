@@ -4,9 +4,10 @@ from __future__ import annotations
 import math
 
 import numba
+from navcore.jit import jit
 
 
-@numba.njit(cache=True)
+@jit
 def chol_lower(A, L, n):
     """L (lower) with L L^T = A[:n, :n]. Non-positive pivots are clamped (returns False then)."""
     ok = True
@@ -30,7 +31,7 @@ def chol_lower(A, L, n):
     return ok
 
 
-@numba.njit(cache=True)
+@jit
 def chol_solve_vec(L, b, out, n):
     """Solve (L L^T) out = b (out may alias b)."""
     for i in range(n):
@@ -45,7 +46,7 @@ def chol_solve_vec(L, b, out, n):
         out[i] = s / L[i, i]
 
 
-@numba.njit(cache=True)
+@jit
 def symmetrize(P, n):
     for i in range(n):
         for j in range(i + 1, n):
@@ -54,7 +55,7 @@ def symmetrize(P, n):
             P[j, i] = a
 
 
-@numba.njit(cache=True)
+@jit
 def csr_rows(M, cnt, idx, val):
     """Row-wise nonzero lists of a square matrix: row i has cnt[i] entries (idx[i, :], val[i, :])."""
     n = M.shape[0]

@@ -71,14 +71,14 @@ def _fn_ref(fn):
 
 def _dispatch_source(lay: Layout) -> str:
     obs = lay.observations
-    imp = ["import numba", "", "from estimator.stages import N_NOISE, ukf_sigma_point", ""]
+    imp = ["import numba", "", "from estimator.stages import N_NOISE, ukf_sigma_point", "from navcore.jit import jit", ""]
     for i, o in enumerate(obs):
         for role in ("candidates", "predict", "jacobian", "after_update"):
             fn = getattr(o, role)
             if fn is not None:
                 mod, name = _fn_ref(fn)
                 imp.append(f"from {mod} import {name} as _{role}_{i}  # {o.name}")
-    b = ["", "", "@numba.njit(cache=True)", "def build_rows(ep, w, data, par, use):",
+    b = ["", "", "@jit", "def build_rows(ep, w, data, par, use):",
          '    """Candidate rows of every enabled observation (registry order); returns (m, release)."""',
          "    m = 0", "    release = False"]
     names = [o.name for o in obs]
@@ -97,7 +97,7 @@ def _dispatch_source(lay: Layout) -> str:
             b.append("            release = True")
         b.append("        m = m1")
     b.append("    return m, release")
-    p = ["", "", "@numba.njit(cache=True)", "def predict_points(w, m, lp):",
+    p = ["", "", "@jit", "def predict_points(w, m, lp):",
          '    """h of the active observations at every UKF sigma point into Zs (rows = candidates)."""',
          "    nx = w.xm.shape[0]", "    naug = nx + N_NOISE",
          "    active, zs, hv, row_slot = w.active, w.Zs, w.hv, w.row_slot   # locals: no record access in the loop",
@@ -105,12 +105,12 @@ def _dispatch_source(lay: Layout) -> str:
     for i, o in enumerate(obs):
         p += [f"        if active[{i}] == 1:", f"            _predict_{i}(w, {lay.slot0[i]}, {lay.aux0[i]})"]
     p += ["        for a in range(m):", "            zs[a, col] = hv[row_slot[a]]"]
-    j = ["", "", "@numba.njit(cache=True)", "def jacobian_rows(w):",
+    j = ["", "", "@jit", "def jacobian_rows(w):",
          '    """Jacobian rows (at x = 0) of the active observations into H (by slot)."""',
          "    for r in range(w.H.shape[0]):", "        for c in range(w.H.shape[1]):", "            w.H[r, c] = 0.0"]
     for i, o in enumerate(obs):
         j += [f"    if w.active[{i}] == 1:", f"        _jacobian_{i}(w, {lay.slot0[i]}, {lay.aux0[i]})"]
-    a = ["", "", "@numba.njit(cache=True)", "def after_update(ep, w, out, par):",
+    a = ["", "", "@jit", "def after_update(ep, w, out, par):",
          '    """Per-observation bookkeeping after the update (every epoch)."""']
     n_after = 0
     for i, o in enumerate(obs):

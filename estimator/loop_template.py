@@ -15,6 +15,7 @@ sigma points; EKF: Jacobian rows, sequential scalars) -> per-observation bookkee
 biases -> store -> reset of the error state.
 """
 import numba
+import numpy as np
 
 from estimator.filter_linalg import chol_lower
 from estimator.stages import (clear_epoch_outputs, ekf_update, epoch_model, epoch_reset, feedback, imu_sample,
@@ -22,16 +23,17 @@ from estimator.stages import (clear_epoch_outputs, ekf_update, epoch_model, epoc
                               rejection_timers,
                               smoother_close_node, smoother_open_node, smoother_propagate, store, ukf_finish,
                               ukf_update)
+from navcore.jit import jit
 
 # The generated dispatch section defines build_rows, predict_points, jacobian_rows, after_update;
 # the generated last line binds _predict, _update.
 
 
-@numba.njit(cache=True)
+@jit
 def update_ukf(w, out, ep, m, lp, nc, sums):
     """UKF measurement update of the epoch's m candidate rows (sigma points redrawn from the
     prediction; observations evaluated at each point by the generated ``predict_points``)."""
-    ms = 0
+    ms = np.int64(0)
     if m > 0:
         chol_lower(w.Pm, w.Lm, w.xm.shape[0])
         predict_points(w, m, lp)  # noqa: F821 (generated)
@@ -42,7 +44,7 @@ def update_ukf(w, out, ep, m, lp, nc, sums):
     ukf_finish(w, out, ep, m, ms, sums)
 
 
-@numba.njit(cache=True)
+@jit
 def update_ekf(w, out, ep, m, lp, nc, sums):
     """EKF update: the active observations' Jacobian rows at x = 0, then sequential scalars."""
     if m > 0:
@@ -50,7 +52,7 @@ def update_ekf(w, out, ep, m, lp, nc, sums):
     ekf_update(w, out, ep, m, nc, sums)
 
 
-@numba.njit(cache=True)
+@jit
 def run_loop(imu, init, lp, data, par, use, w, out):
     """Run the closed-loop filter over IMU samples lp.k0 .. N-1; returns the number of smoother
     nodes. imu: stages.ImuInput; init: stages.InitState; lp: stages.LoopPar; data / par: the
@@ -60,9 +62,10 @@ def run_loop(imu, init, lp, data, par, use, w, out):
     nx = w.x.shape[0]
     smooth = lp.node_every > 0
     loop_start(w, init, out, lp, imu)
-    clear_epoch_outputs(out, 0)
-    ep = 0
-    n_nodes = 0
+    # np.int64(0), not 0: numba would compile the stages they reach once more for the literal 0
+    ep = np.int64(0)
+    n_nodes = np.int64(0)
+    clear_epoch_outputs(out, ep)
     for kk in range(lp.k0 + 1, imu.time_s.shape[0]):
         dt = imu_sample(w, imu, kk, lp.w_sign)
         if (kk - lp.k0) % lp.dec != 0:

@@ -37,6 +37,7 @@ from navcore import rotations as _rot
 
 from navcore.nbgeo import (dcm_nb, earth_rate_nb, euler_nb, normal_gravity_nb, quat_from_rotvec_nb, quat_mul_nb,
                            radii_nb)
+from navcore.jit import jit
 
 __all__ = ["NavState", "mech_step", "integrate", "euler_from_quat", "state_at",
            "free_inertial_sigmas", "unaided_solution"]
@@ -88,7 +89,7 @@ class NavState:
 
 
 # ----------------------------------------------------------------------------- numba helpers
-@numba.njit(cache=True, inline="always")
+@jit
 def _nav_rates(lat, h, ve, vn):
     """omega_ie_n, omega_en_n (ENU) and gravity magnitude at (lat, h) with velocity (ve, vn)."""
     m, n = radii_nb(lat)
@@ -102,7 +103,7 @@ def _nav_rates(lat, h, ve, vn):
     return ie_y, ie_z, en_x, en_y, en_z, g, m, n
 
 
-@numba.njit(cache=True, inline="always")
+@jit
 def _vel_increment(c, b, rates, vel, dt):
     """n-frame velocity change from the body specific-force integral b and gravity/Coriolis
     (c: C_nb as nine scalars, rates: (ie_y, ie_z, en_x, en_y, en_z, g), vel: (ve, vn, vu))."""
@@ -131,8 +132,8 @@ def _vel_increment(c, b, rates, vel, dt):
     return dfx + dgx, dfy + dgy, dfz + dgz
 
 
-@numba.njit(cache=True, inline="always")
-def _mech_core(q, vel, pos, th, dv, th_prev, dv_prev, dt):
+@jit
+def mech_core(q, vel, pos, th, dv, th_prev, dv_prev, dt):
     """One strapdown step on scalar tuples (q_nb, v_n, llh, dtheta, dvel and the previous
     increments); returns (qx, qy, qz, qw, ve, vn, vu, lat, lon, h)."""
     qx, qy, qz, qw = q
@@ -196,7 +197,7 @@ def _mech_core(q, vel, pos, th, dv, th_prev, dv_prev, dt):
 
 
 # ----------------------------------------------------------------------------- public kernel
-@numba.njit(cache=True)
+@jit
 def mech_step(q, v, llh, dtheta, dvel, dtheta_prev, dvel_prev, dt, out_q, out_v, out_llh):
     """One strapdown step from t_{k-1} to t_k (float64 1-D arrays; outputs may alias inputs).
 
@@ -204,7 +205,7 @@ def mech_step(q, v, llh, dtheta, dvel, dtheta_prev, dvel_prev, dt, out_q, out_v,
     dtheta, dvel: body increments over (t_{k-1}, t_k]; dtheta_prev, dvel_prev: the previous
     interval's increments (two-sample coning/sculling); dt = t_k - t_{k-1}.
     """
-    r = _mech_core((q[0], q[1], q[2], q[3]), (v[0], v[1], v[2]), (llh[0], llh[1], llh[2]),
+    r = mech_core((q[0], q[1], q[2], q[3]), (v[0], v[1], v[2]), (llh[0], llh[1], llh[2]),
                    (dtheta[0], dtheta[1], dtheta[2]), (dvel[0], dvel[1], dvel[2]),
                    (dtheta_prev[0], dtheta_prev[1], dtheta_prev[2]), (dvel_prev[0], dvel_prev[1], dvel_prev[2]), dt)
     out_q[0] = r[0]
@@ -219,13 +220,13 @@ def mech_step(q, v, llh, dtheta, dvel, dtheta_prev, dvel_prev, dt, out_q, out_v,
     out_llh[2] = r[9]
 
 
-@numba.njit(cache=True)
+@jit
 def euler_from_quat(q):
     """(roll, pitch, heading) of q_nb (x, y, z, w), heading in [0, 2 pi)."""
     return euler_nb(q[0], q[1], q[2], q[3])
 
 
-@numba.njit(cache=True)
+@jit
 def _integrate_loop(time_s, dtheta, dvel, gb, ab, q0, v0, llh0, out_llh, out_v, out_q, out_e):
     n = time_s.shape[0]
     nbg = gb.shape[0]
@@ -269,7 +270,7 @@ def _integrate_loop(time_s, dtheta, dvel, gb, ab, q0, v0, llh0, out_llh, out_v, 
         ax = dvel[k, 0] - ab[ia, 0] * dt
         ay = dvel[k, 1] - ab[ia, 1] * dt
         az = dvel[k, 2] - ab[ia, 2] * dt
-        qx, qy, qz, qw, ve, vn, vu, lat, lon, h = _mech_core(
+        qx, qy, qz, qw, ve, vn, vu, lat, lon, h = mech_core(
             (qx, qy, qz, qw), (ve, vn, vu), (lat, lon, h), (tx, ty, tz), (ax, ay, az),
             (tpx, tpy, tpz), (apx, apy, apz), dt)
         tpx, tpy, tpz, apx, apy, apz = tx, ty, tz, ax, ay, az

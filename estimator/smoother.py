@@ -20,9 +20,10 @@ from __future__ import annotations
 
 import numba
 import numpy as np
+from navcore.jit import jit
 
 
-@numba.njit(cache=True)
+@jit
 def backward_pass(node_a, node_J, node_W, n_nodes, P_last, s_out, ps_out):
     """s_out[i], ps_out[i] (diag of P^s) for nodes 0..n_nodes (node n_nodes = the last epoch)."""
     nx = P_last.shape[0]

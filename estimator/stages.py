@@ -46,8 +46,9 @@ from navcore.nbgeo import OMEGA_IE, dcm_into_nb, earth_rate_nb, quat_rotvec_left
 from .ekf import ekf_predict_csr, ekf_update_scalar
 from .errormodel import discretize_sparse, error_model_F
 from .filter_linalg import chol_lower, chol_solve_vec, csr_rows, symmetrize
-from .mechanization import mech_step
+from .mechanization import mech_core
 from .ukf import ukf_predict_csr
+from navcore.jit import jit
 
 N_NOISE = 6          # white process-noise inputs (gyro, accelerometer) of the error model
 
@@ -153,7 +154,7 @@ class _WorkType(_RecordType):
 structref.define_proxy(Work, _WorkType, list(_WORK_FIELDS))
 
 
-@numba.njit(cache=True)
+@jit
 def _new_work(a):
     """Work from a tuple of its arrays in field order (compiled once and cached: the structref's
     own Python constructor would be compiled anew in every process). One a[i] per _WORK_FIELDS
@@ -166,7 +167,7 @@ def _new_work(a):
         a[75], a[76], a[77])
 
 
-@numba.njit(cache=True)
+@jit
 def _new_out(a):
     """LoopOut from a tuple of its arrays in field order (compiled once and cached: the structref's
     own Python constructor would be compiled anew in every process)."""
@@ -197,7 +198,7 @@ def make_out(n_ep: int, nx: int, n_slots: int, n_nodes: int) -> LoopOut:
 
 
 # --------------------------------------------------------------------------- per IMU sample
-@numba.njit(cache=True)
+@jit
 def imu_start(w, imu, k0):
     """Previous (bias-compensated) increments for the first coning / sculling step."""
     w_b_a = w.b_a
@@ -211,42 +212,35 @@ def imu_start(w, imu, k0):
         w_dvel_prev[i] = imu.dvel_b[k0, i] - w_b_a[i] * dt0
 
 
-@numba.njit(cache=True)
+@jit
 def imu_sample(w, imu, kk, w_sign):
     """Compensate sample kk, step the navigator, add to the epoch sums. Returns dt."""
-    w_b_a = w.b_a
-    w_b_g = w.b_g
-    w_dtheta_b = w.dtheta_b
-    w_dtheta_prev = w.dtheta_prev
-    w_dvel_b = w.dvel_b
-    w_dvel_prev = w.dvel_prev
-    w_llh = w.llh
-    w_q_nb = w.q_nb
-    w_sum_dt = w.sum_dt
-    w_sum_dtheta_b = w.sum_dtheta_b
-    w_sum_dvel_b = w.sum_dvel_b
-    w_sum_v_dt = w.sum_v_dt
-    w_v_n = w.v_n
     dt = imu.time_s[kk] - imu.time_s[kk - 1]
-    th, vl = w_dtheta_b, w_dvel_b
     for i in range(3):
-        th[i] = imu.dtheta_b[kk, i] - w_b_g[i] * dt
-        vl[i] = imu.dvel_b[kk, i] - w_b_a[i] * dt
+        w.dtheta_b[i] = imu.dtheta_b[kk, i] - w.b_g[i] * dt
+        w.dvel_b[i] = imu.dvel_b[kk, i] - w.b_a[i] * dt
     if w_sign < 0:
         reverse_earth_rate(w, dt)
     for i in range(3):
-        w_sum_dvel_b[i] += vl[i]
-        w_sum_dtheta_b[i] += th[i]
-    mech_step(w_q_nb, w_v_n, w_llh, th, vl, w_dtheta_prev, w_dvel_prev, dt, w_q_nb, w_v_n, w_llh)
+        w.sum_dvel_b[i] += w.dvel_b[i]
+        w.sum_dtheta_b[i] += w.dtheta_b[i]
+    q, v, p, th, dv, thp, dvp = w.q_nb, w.v_n, w.llh, w.dtheta_b, w.dvel_b, w.dtheta_prev, w.dvel_prev
+    r = mech_core((q[0], q[1], q[2], q[3]), (v[0], v[1], v[2]), (p[0], p[1], p[2]), (th[0], th[1], th[2]),
+                  (dv[0], dv[1], dv[2]), (thp[0], thp[1], thp[2]), (dvp[0], dvp[1], dvp[2]), dt)
+    for i in range(4):
+        w.q_nb[i] = r[i]
     for i in range(3):
-        w_dtheta_prev[i] = th[i]
-        w_dvel_prev[i] = vl[i]
-        w_sum_v_dt[i] += w_v_n[i] * dt
-    w_sum_dt[0] += dt
+        w.v_n[i] = r[4 + i]
+        w.llh[i] = r[7 + i]
+    for i in range(3):
+        w.dtheta_prev[i] = w.dtheta_b[i]
+        w.dvel_prev[i] = w.dvel_b[i]
+        w.sum_v_dt[i] += w.v_n[i] * dt
+    w.sum_dt[0] += dt
     return dt
 
 
-@numba.njit(cache=True)
+@jit
 def reverse_earth_rate(w, dt):
     """Time-reversed navigator: the Earth turns the other way. mech_step applies +omega_ie; move
     the difference to the body side (attitude: +2 C_bn w_ie dt; velocity: Coriolis +4 w_ie x v dt
@@ -276,7 +270,7 @@ def reverse_earth_rate(w, dt):
 
 
 # --------------------------------------------------------------------------- per epoch: model, prediction
-@numba.njit(cache=True)
+@jit
 def epoch_model(w, lp, imu, ep):
     """C_nb and f_n of the epoch, F, G, Phi (and its row lists), Gam, Qw and Q_add (bias driving
     noise, plus the epoch's extra attitude / velocity variance: saturated samples in imu.q_extra,
@@ -338,19 +332,19 @@ def epoch_model(w, lp, imu, ep):
             w_Qadd[3 + i, 3 + i] += q_vel
 
 
-@numba.njit(cache=True)
+@jit
 def predict_ukf(w, lp):
     ukf_predict_csr(w.x, w.P, (w.phi_cnt, w.phi_idx, w.phi_val), w.Gam, w.qw, w.Qadd,
                     (lp.sqrt_c, lp.wm0, lp.wc0, lp.wi), (w.L, w.Y, w.chi0), w.xm, w.Pm)
 
 
-@numba.njit(cache=True)
+@jit
 def predict_ekf(w, lp):
     ekf_predict_csr(w.x, w.P, w.phi_cnt, w.phi_idx, w.phi_val, w.Gam, w.qw, w.Qadd, w.T1, w.Pm, w.xm)
 
 
 # --------------------------------------------------------------------------- smoother
-@numba.njit(cache=True)
+@jit
 def smoother_reset(w):
     """Start a chunk at the current (corrected) epoch: C = P_node = P, a = 0, D = 0."""
     w_Cs = w.Cs
@@ -368,7 +362,7 @@ def smoother_reset(w):
             w_D_acc[i, k] = 0.0
 
 
-@numba.njit(cache=True)
+@jit
 def smoother_propagate(w):
     """C <- C Phi^T."""
     w_Cs = w.Cs
@@ -390,7 +384,7 @@ def smoother_propagate(w):
             Cs[i, r] = Cs2[i, r]
 
 
-@numba.njit(cache=True)
+@jit
 def smoother_open_node(w, out, n):
     """At a node (before its update): J = C Pm^-1, a' = a (J dx added after the update), W."""
     out_node_J = out.node_J
@@ -425,7 +419,7 @@ def smoother_open_node(w, out, n):
             out.node_W[n, i, k] = w_P_node[i, k] - w_D_acc[i, k] - s
 
 
-@numba.njit(cache=True)
+@jit
 def smoother_close_node(w, out, n, ep):
     """After the node's update: a' += J dx; the next chunk starts here. Returns n + 1."""
     out_node_J = out.node_J
@@ -443,7 +437,7 @@ def smoother_close_node(w, out, n, ep):
     return n + 1
 
 
-@numba.njit(cache=True)
+@jit
 def solve_rows_t(Lz, M, out, ms, tmp):
     """out[:ms, i] = (Lz Lz^T)^-1 M[i, :ms] for every row i of M (tmp: scratch of length >= ms)."""
     for i in range(M.shape[0]):
@@ -454,7 +448,7 @@ def solve_rows_t(Lz, M, out, ms, tmp):
             out[a, i] = tmp[a]
 
 
-@numba.njit(cache=True)
+@jit
 def smoother_sums_ukf(w, ms):
     """UKF update inside a chunk: L = C Pm_prior^-1 Pxz_s; a += L u; D += L Pzz^-1 L^T; C -= L K^T."""
     w_Cs = w.Cs
@@ -500,7 +494,7 @@ def smoother_sums_ukf(w, ms):
             w_D_acc[i, k] += s
 
 
-@numba.njit(cache=True)
+@jit
 def smoother_sums_ekf(w, h, q, S):
     """EKF scalar update inside a chunk: L = C h^T; a += L nu/S; D += L L^T/S; C -= L (ph/S)^T."""
     w_Cs = w.Cs
@@ -533,7 +527,7 @@ def smoother_sums_ekf(w, h, q, S):
 
 
 # --------------------------------------------------------------------------- Schmidt consider states
-@numba.njit(cache=True, inline="always")
+@jit
 def consider_save(w, x, P, nc):
     """Keep the consider states' means and covariance rows before an optimal update."""
     w_cons = w.cons
@@ -545,7 +539,7 @@ def consider_save(w, x, P, nc):
             w_cons_P[j, k] = P[w_cons[j], k]
 
 
-@numba.njit(cache=True, inline="always")
+@jit
 def consider_restore(w, x, P, nc):
     """Schmidt update = the optimal one, except that consider states keep their mean and their own
     covariance block (their cross-covariances with the estimated states stay updated)."""
@@ -559,42 +553,34 @@ def consider_restore(w, x, P, nc):
 
 
 # --------------------------------------------------------------------------- UKF update
-@numba.njit(cache=True)
+@jit
 def ukf_sigma_point(w, p, sqrt_c, naug):
     """Sigma point p of the redrawn prediction (centre, +j, -j) into w.xs and the true-state view
-    (C_true = R(psi) C_nb, v_true = v_n - dv) the observations read; returns its Zs column."""
-    w_C_nb = w.C_nb
-    w_C_true = w.C_true
-    w_Lm = w.Lm
-    w_R3 = w.R3
-    w_v_n = w.v_n
-    w_v_true = w.v_true
-    w_xm = w.xm
-    w_xs = w.xs
-    nx = w_xm.shape[0]
+    (C_true = R(psi) C_nb, v_true = v_n - dv) the observations read; returns its Zs column.
+    Called 2 nx + 1 times an epoch: fields are read where used (see "Reference counts" above)."""
+    nx = w.xm.shape[0]
     if p == 0:
         for i in range(nx):
-            w_xs[i] = w_xm[i]
+            w.xs[i] = w.xm[i]
         col = 0
     elif p <= nx:
         for i in range(nx):
-            w_xs[i] = w_xm[i] + sqrt_c * w_Lm[i, p - 1]
+            w.xs[i] = w.xm[i] + sqrt_c * w.Lm[i, p - 1]
         col = p
     else:
         for i in range(nx):
-            w_xs[i] = w_xm[i] - sqrt_c * w_Lm[i, p - 1 - nx]
+            w.xs[i] = w.xm[i] - sqrt_c * w.Lm[i, p - 1 - nx]
         col = naug + 1 + (p - 1 - nx)
-    x, C, Ct = w_xs, w_C_nb, w_C_true
-    rotvec_dcm_into_nb(x[0], x[1], x[2], w_R3)
+    rotvec_dcm_into_nb(w.xs[0], w.xs[1], w.xs[2], w.R3)
     for i in range(3):
         for j in range(3):
-            Ct[i, j] = w_R3[i, 0] * C[0, j] + w_R3[i, 1] * C[1, j] + w_R3[i, 2] * C[2, j]
+            w.C_true[i, j] = w.R3[i, 0] * w.C_nb[0, j] + w.R3[i, 1] * w.C_nb[1, j] + w.R3[i, 2] * w.C_nb[2, j]
     for i in range(3):
-        w_v_true[i] = w_v_n[i] - x[3 + i]
+        w.v_true[i] = w.v_n[i] - w.xs[3 + i]
     return col
 
 
-@numba.njit(cache=True)
+@jit
 def ukf_update(w, m, lp, nc):
     """Sigma-point update of the m candidate rows, once ``Zs`` holds their predictions at the sigma
     points (redrawn from (xm, Pm): see ``ukf.py``). Gating on the component-wise normalised
@@ -647,7 +633,7 @@ def ukf_update(w, m, lp, nc):
                 s += wi * y * (Zs[a, 1 + j] - zhat[a])
                 s -= wi * y * (Zs[a, naug + 1 + j] - zhat[a])
             Pxz[i, a] = s
-    ms = 0
+    ms = np.int64(0)          # not a literal 0: one compiled ukf_gain, not two (numba types literals apart)
     for a in range(m):
         q = (w_row_z[a] - zhat[a]) / math.sqrt(Pzz[a, a])
         w_nis[a] = q
@@ -664,7 +650,7 @@ def ukf_update(w, m, lp, nc):
     return ms
 
 
-@numba.njit(cache=True)
+@jit
 def ukf_gain(w, m, ms):
     """Compact the accepted rows (in order) and apply x += Pxz Pzz^-1 nu, P -= Pxz K^T."""
     w_KT = w.KT
@@ -712,7 +698,7 @@ def ukf_gain(w, m, ms):
     symmetrize(Pm, nx)
 
 
-@numba.njit(cache=True)
+@jit
 def ukf_finish(w, out, ep, m, ms, smooth_sums):
     """Flags and normalised innovations of the epoch; smoother sums; x, P <- the update."""
     out_flag = out.flag
@@ -737,7 +723,7 @@ def ukf_finish(w, out, ep, m, ms, smooth_sums):
 
 
 # --------------------------------------------------------------------------- EKF update
-@numba.njit(cache=True)
+@jit
 def ekf_update(w, out, ep, m, nc, smooth_sums):
     """Sequential scalar updates of the m candidate rows (Jacobian rows in w.H by slot), each gated
     on its normalised innovation, Schmidt consider states held, smoother sums per accepted row."""
@@ -774,30 +760,26 @@ def ekf_update(w, out, ep, m, nc, smooth_sums):
 
 
 # --------------------------------------------------------------------------- feedback, output
-@numba.njit(cache=True)
+@jit
 def feedback(w):
     """Closed loop: apply the estimated errors to the navigator and the biases, reset the error
     state and the epoch sums."""
+    if w.x.shape[0] > 15:
+        w.k_odo[0] += w.x[15]
+    quat_rotvec_left_nb(w.q_nb, w.x[0], w.x[1], w.x[2])
     w_b_a = w.b_a
     w_b_g = w.b_g
-    w_k_odo = w.k_odo
     w_llh = w.llh
-    w_q_nb = w.q_nb
     w_v_n = w.v_n
-    w_x = w.x
-    x = w_x
-    nx = x.shape[0]
-    quat_rotvec_left_nb(w_q_nb, x[0], x[1], x[2])
+    x = w.x
     for i in range(3):
         w_v_n[i] -= x[3 + i]
         w_llh[i] -= x[6 + i]
         w_b_g[i] += x[9 + i]
         w_b_a[i] += x[12 + i]
-    if nx > 15:
-        w_k_odo[0] += x[15]
 
 
-@numba.njit(cache=True)
+@jit
 def epoch_reset(w, dt):
     """After storing: the bias change applies to the previous increments too; zero x and sums."""
     w_dtheta_prev = w.dtheta_prev
@@ -820,7 +802,7 @@ def epoch_reset(w, dt):
     w_sum_dt[0] = 0.0
 
 
-@numba.njit(cache=True)
+@jit
 def store(w, out, ep):
     out_bias = out.bias
     out_dP = out.dP
@@ -847,7 +829,7 @@ def store(w, out, ep):
         out.dP[ep, i] = w_P[i, i]
 
 
-@numba.njit(cache=True)
+@jit
 def loop_start(w, init, out, lp, imu):
     """Navigator and covariance from the initial state; epoch 0 stored; first smoother chunk."""
     out_node_epoch = out.node_epoch
@@ -872,14 +854,14 @@ def loop_start(w, init, out, lp, imu):
         w_x[i] = 0.0
         for k in range(nx):
             w_P[i, k] = init.P[i, k]
-    store(w, out, 0)
+    store(w, out, np.int64(0))
     if lp.node_every > 0:
         out.node_epoch[0] = 0
         smoother_reset(w)
     imu_start(w, imu, lp.k0)
 
 
-@numba.njit(cache=True)
+@jit
 def readmit_rows(w, m, lp):
     """A row of a gated observation (``Observation.readmit``) that has been rejected for longer than
     lp.gate_max_reject_s is the filter's problem, not the sensor's: accept it again with its variance
@@ -902,7 +884,7 @@ def readmit_rows(w, m, lp):
             w_row_readmit[a] = 1
 
 
-@numba.njit(cache=True)
+@jit
 def mark_readmitted(w, out, ep, m):
     """Flag 3 (used after a re-admission) for the epoch's re-admitted rows that were used, so the
     health report can say that a gate was forced open (after every bookkeeping that reads flag 1)."""
@@ -915,7 +897,7 @@ def mark_readmitted(w, out, ep, m):
             out.flag[ep, sl] = 3
 
 
-@numba.njit(cache=True)
+@jit
 def rejection_timers(w, out, ep):
     """Per slot: seconds of continuous rejection (reset when the slot is used)."""
     out_flag = out.flag
@@ -929,7 +911,7 @@ def rejection_timers(w, out, ep):
             w_rej_s[sl] += w_sum_dt[0]
 
 
-@numba.njit(cache=True)
+@jit
 def clear_epoch_outputs(out, ep):
     out_flag = out.flag
     out_nrm = out.nrm

@@ -33,6 +33,7 @@ import numba
 import numpy as np
 
 from .filter_linalg import chol_lower, csr_rows
+from navcore.jit import jit
 
 
 def ukf_weights(n_aug: int, alpha: float = 0.01, beta: float = 2.0, kappa: float = 0.0):
@@ -45,7 +46,7 @@ def ukf_weights(n_aug: int, alpha: float = 0.01, beta: float = 2.0, kappa: float
     return math.sqrt(c), wm0, wc0, wi
 
 
-@numba.njit(cache=True)
+@jit
 def ukf_predict(x, P, Phi, Gam, qw, Qadd, weights, scratch, xm, Pm):
     """Sigma-point prediction; weights = (sqrt_c, Wm0, Wc0, Wi) (``ukf_weights``), scratch =
     (L, Y, chi0): Cholesky factor, the nx x n_aug propagated offsets and the propagated centre.
@@ -58,7 +59,7 @@ def ukf_predict(x, P, Phi, Gam, qw, Qadd, weights, scratch, xm, Pm):
     ukf_predict_csr(x, P, (cnt, idx, val), Gam, qw, Qadd, weights, scratch, xm, Pm)
 
 
-@numba.njit(cache=True)
+@jit
 def ukf_predict_csr(x, P, phi_rows, Gam, qw, Qadd, weights, scratch, xm, Pm):
     """``ukf_predict`` with Phi given as row lists of its nonzeros, phi_rows = (cnt, idx, val)
     (the propagation of every sigma point through the linear model is Phi applied to the sigma

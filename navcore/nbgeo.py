@@ -16,6 +16,7 @@ import math
 import numba
 
 from . import geodesy as _geo
+from navcore.jit import jit
 
 # plain floats so numba freezes them into the machine code
 A = float(_geo.A)
@@ -30,7 +31,7 @@ __all__ = ["radii_nb", "normal_gravity_nb", "earth_rate_nb", "quat_mul_nb", "qua
            "quat_rotvec_left_nb", "dcm_nb", "dcm_into_nb", "rotvec_dcm_into_nb", "euler_nb"]
 
 
-@numba.njit(cache=True, inline="always")
+@jit
 def radii_nb(lat):
     """Meridian (M) and prime-vertical (N) radii [m] (navcore.geodesy.radii)."""
     s = math.sin(lat)
@@ -39,7 +40,7 @@ def radii_nb(lat):
     return A * (1.0 - E2) / (w2 * w), A / w
 
 
-@numba.njit(cache=True, inline="always")
+@jit
 def normal_gravity_nb(lat, h):
     """WGS84 normal gravity magnitude [m/s^2] (navcore.geodesy.normal_gravity)."""
     s2 = math.sin(lat) ** 2
@@ -47,13 +48,13 @@ def normal_gravity_nb(lat, h):
     return g0 * (1.0 - 2.0 / A * (1.0 + F + M_RATIO - 2.0 * F * s2) * h + 3.0 * h * h / (A * A))
 
 
-@numba.njit(cache=True, inline="always")
+@jit
 def earth_rate_nb(lat):
     """(north, up) components of omega_ie in ENU (east is zero) (navcore.geodesy.earth_rate_n)."""
     return OMEGA_IE * math.cos(lat), OMEGA_IE * math.sin(lat)
 
 
-@numba.njit(cache=True, inline="always")
+@jit
 def quat_mul_nb(px, py, pz, pw, qx, qy, qz, qw):
     """Hamilton product p * q, scalar-last (navcore.rotations.quat_multiply)."""
     return (pw * qx + px * qw + py * qz - pz * qy,
@@ -62,7 +63,7 @@ def quat_mul_nb(px, py, pz, pw, qx, qy, qz, qw):
             pw * qw - px * qx - py * qy - pz * qz)
 
 
-@numba.njit(cache=True, inline="always")
+@jit
 def quat_from_rotvec_nb(x, y, z):
     """Exact rotation-vector quaternion (navcore.rotations.quat_from_rotvec), series near zero."""
     th2 = x * x + y * y + z * z
@@ -77,7 +78,7 @@ def quat_from_rotvec_nb(x, y, z):
     return x * k, y * k, z * k, w
 
 
-@numba.njit(cache=True, inline="always")
+@jit
 def quat_rotvec_left_nb(q, px, py, pz):
     """q <- q(p) * q in place (a rotation p on the navigation side), normalised with w >= 0."""
     ax, ay, az, aw = quat_from_rotvec_nb(px, py, pz)
@@ -91,7 +92,7 @@ def quat_rotvec_left_nb(q, px, py, pz):
     q[3] = rw * s
 
 
-@numba.njit(cache=True, inline="always")
+@jit
 def dcm_nb(qx, qy, qz, qw):
     """C_nb of q_nb as nine scalars, row-major (navcore.rotations.dcm_from_quat, unit q)."""
     return (1.0 - 2.0 * (qy * qy + qz * qz), 2.0 * (qx * qy - qz * qw), 2.0 * (qx * qz + qy * qw),
@@ -99,7 +100,7 @@ def dcm_nb(qx, qy, qz, qw):
             2.0 * (qx * qz - qy * qw), 2.0 * (qy * qz + qx * qw), 1.0 - 2.0 * (qx * qx + qy * qy))
 
 
-@numba.njit(cache=True, inline="always")
+@jit
 def dcm_into_nb(q, C):
     """C[:, :] = C_nb of q (array form of ``dcm_nb``)."""
     c = dcm_nb(q[0], q[1], q[2], q[3])
@@ -108,7 +109,7 @@ def dcm_into_nb(q, C):
     C[2, 0], C[2, 1], C[2, 2] = c[6], c[7], c[8]
 
 
-@numba.njit(cache=True, inline="always")
+@jit
 def rotvec_dcm_into_nb(px, py, pz, R):
     """R[:, :] = exp([p x]) (Rodrigues), series exact to double precision below 0.01 rad."""
     th2 = px * px + py * py + pz * pz
@@ -130,7 +131,7 @@ def rotvec_dcm_into_nb(px, py, pz, R):
     R[2, 2] = 1.0 - b * (px * px + py * py)
 
 
-@numba.njit(cache=True, inline="always")
+@jit
 def euler_nb(qx, qy, qz, qw):
     """(roll, pitch, heading) of q_nb, heading in [0, 2 pi) (navcore.rotations.euler_from_dcm)."""
     c00, c01, c02, c10, c11, c12, c20, c21, c22 = dcm_nb(qx, qy, qz, qw)

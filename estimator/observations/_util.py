@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numba
 import numpy as np
+from navcore.jit import jit
 
 
 def get(obj, name):
@@ -40,7 +41,7 @@ def odometer_speed(ctx):
     return ctx.cache["odometer_speed"]
 
 
-@numba.njit(cache=True, inline="always")
+@jit
 def add_row(w, m, slot, z, r, lo, hi):
     """Append candidate row m of an epoch (slot, innovation reference z, variance r, gate [lo, hi]
     in normalised-innovation units); returns m + 1."""

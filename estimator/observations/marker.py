@@ -18,6 +18,7 @@ from navcore.nbgeo import radii_nb
 
 from ._util import add_row, get
 from .base import Observation
+from navcore.jit import jit
 
 MarkerPar = namedtuple("MarkerPar", "gate")
 
@@ -51,7 +52,7 @@ def enabled(cfg) -> bool:
     return bool(cfg.use_markers and not cfg.marker_adjust)
 
 
-@numba.njit(cache=True)
+@jit
 def candidates(ep, w, data, par, slot0, aux0, mem0, m):
     mark, sig, ok = data
     if not ok[ep]:
@@ -64,7 +65,7 @@ def candidates(ep, w, data, par, slot0, aux0, mem0, m):
     return m
 
 
-@numba.njit(cache=True)
+@jit
 def predict(w, slot0, aux0):
     w_hv = w.hv
     w_xs = w.xs
@@ -72,7 +73,7 @@ def predict(w, slot0, aux0):
         w_hv[slot0 + i] = w_xs[6 + i]
 
 
-@numba.njit(cache=True)
+@jit
 def jacobian(w, slot0, aux0):
     w_H = w.H
     for i in range(3):

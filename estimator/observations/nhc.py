@@ -13,6 +13,7 @@ import numpy as np
 from ._util import add_row
 from .base import Observation
 from .odometer import body_velocity_rows
+from navcore.jit import jit
 
 NhcPar = namedtuple("NhcPar", "var gate")
 
@@ -26,7 +27,7 @@ def params(cfg, ctx):
     return NhcPar(s * s, cfg.gate_sigma)
 
 
-@numba.njit(cache=True)
+@jit
 def candidates(ep, w, data, par, slot0, aux0, mem0, m):
     C, v = w.C_nb, w.v_n
     vby = C[0, 1] * v[0] + C[1, 1] * v[1] + C[2, 1] * v[2]
@@ -35,7 +36,7 @@ def candidates(ep, w, data, par, slot0, aux0, mem0, m):
     return add_row(w, m, slot0 + 1, vbz, par.var, -par.gate, par.gate)
 
 
-@numba.njit(cache=True)
+@jit
 def predict(w, slot0, aux0):
     """v_{y,z}^b(C_nb, v_n) - v_{y,z}^b(C_true, v_true)."""
     C, v, Ct, vt = w.C_nb, w.v_n, w.C_true, w.v_true
@@ -47,7 +48,7 @@ def predict(w, slot0, aux0):
     w.hv[slot0 + 1] = bc2 - bt2
 
 
-@numba.njit(cache=True)
+@jit
 def jacobian(w, slot0, aux0):
     body_velocity_rows(w, slot0, 1, 2)
 

@@ -18,6 +18,7 @@ import numba
 
 from ._util import add_row, odometer_speed
 from .base import Observation
+from navcore.jit import jit
 
 OdometerPar = namedtuple("OdometerPar", "var gate_lo gate_hi max_reject_s readmit_inflation lever_y lever_z")
 
@@ -35,7 +36,7 @@ def params(cfg, ctx):
                        cfg.odo_readmit_inflation, float(lever[1]), float(lever[2]))
 
 
-@numba.njit(cache=True)
+@jit
 def candidates(ep, w, data, par, slot0, aux0, mem0, m):
     odo_v, odo_ok = data
     if not odo_ok[ep]:
@@ -51,17 +52,17 @@ def candidates(ep, w, data, par, slot0, aux0, mem0, m):
     return add_row(w, m, slot0, z, par.var, par.gate_lo, par.gate_hi)
 
 
-@numba.njit(cache=True)
+@jit
 def predict(w, slot0, aux0):
     """v_x^b(C_nb, v_n) - (1 + dk) v_x^b(C_true, v_true)."""
-    C, v, Ct, vt, x = w.C_nb, w.v_n, w.C_true, w.v_true, w.xs
-    dk = x[15] if x.shape[0] > 15 else 0.0
+    dk = w.xs[15] if w.xs.shape[0] > 15 else 0.0      # before the bindings: no refcount ops left (see stages)
+    C, v, Ct, vt = w.C_nb, w.v_n, w.C_true, w.v_true
     bc0 = C[0, 0] * v[0] + C[1, 0] * v[1] + C[2, 0] * v[2]
     bt0 = Ct[0, 0] * vt[0] + Ct[1, 0] * vt[1] + Ct[2, 0] * vt[2]
     w.hv[slot0] = bc0 - (1.0 + dk) * bt0
 
 
-@numba.njit(cache=True)
+@jit
 def body_velocity_rows(w, slot0, axis0, n_axes):
     """Rows of v_b(computed) - v_b(true) for body axes axis0.. (shared with the NHC):
     v_b(true) = C^T (I - [psi x]) (v - dv)  ->  H = [C^T (-[v x]) | C^T] on (psi, dv)."""
@@ -82,7 +83,7 @@ def body_velocity_rows(w, slot0, axis0, n_axes):
         H[row, 5] = c2
 
 
-@numba.njit(cache=True)
+@jit
 def jacobian(w, slot0, aux0):
     body_velocity_rows(w, slot0, 0, 1)
     if w.H.shape[1] > 15:
@@ -90,7 +91,7 @@ def jacobian(w, slot0, aux0):
         w.H[slot0, 15] = -(C[0, 0] * v[0] + C[1, 0] * v[1] + C[2, 0] * v[2])
 
 
-@numba.njit(cache=True)
+@jit
 def after_update(ep, w, out, par, slot0, mem0):
     f = out.flag[ep, slot0]
     if f == 2:

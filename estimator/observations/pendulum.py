@@ -28,6 +28,7 @@ from navcore import rotations as rot
 
 from ._util import add_row, get, interp_ok
 from .base import Observation
+from navcore.jit import jit
 
 PendulumPar = namedtuple("PendulumPar", "var_b1 var_b2 gate")
 
@@ -83,7 +84,7 @@ def params(cfg, ctx):
     return PendulumPar(s1 * s1, nm.pendulum_rad * nm.pendulum_rad, cfg.gate_sigma)
 
 
-@numba.njit(cache=True, inline="always")
+@jit
 def _atan2_small(y, x):
     """atan2(y, x); a series when |y| << x (error < 1e-22 for |y/x| < 1e-2)."""
     if x > 0.0 and abs(y) < 1e-2 * x:
@@ -93,7 +94,7 @@ def _atan2_small(y, x):
     return math.atan2(y, x)
 
 
-@numba.njit(cache=True)
+@jit
 def candidates(ep, w, data, par, slot0, aux0, mem0, m):
     pend, pend_ok = data
     C, v, u = w.C_nb, w.v_n, w.aux
@@ -113,7 +114,7 @@ def candidates(ep, w, data, par, slot0, aux0, mem0, m):
     return add_row(w, m, slot0 + 1, z2, par.var_b2, -par.gate, par.gate)
 
 
-@numba.njit(cache=True)
+@jit
 def predict(w, slot0, aux0):
     """B(C_true) - B(C_nb) as one atan2 of the angle difference (accurate to an ulp of the
     difference itself, which matters for alpha = 0.01 sigma points)."""
@@ -125,7 +126,7 @@ def predict(w, slot0, aux0):
     w.hv[slot0 + 1] = _atan2_small(at * bcc - bt * ac, bt * bcc + at * ac)
 
 
-@numba.njit(cache=True)
+@jit
 def jacobian(w, slot0, aux0):
     """d/dpsi of atan2(Ct[2,0] + u_x, Ct[2,2] + u_z) with Ct = (I + [psi x]) C: row 2 of
     [psi x] C is (-psi_n) C[0,:] + psi_e C[1,:]."""

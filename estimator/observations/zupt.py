@@ -16,6 +16,7 @@ import numpy as np
 
 from ._util import add_row, get, odometer_speed
 from .base import Observation
+from navcore.jit import jit
 
 ZuptPar = namedtuple("ZuptPar", "var gate")
 
@@ -62,7 +63,7 @@ def params(cfg, ctx):
     return ZuptPar(s * s, cfg.gate_sigma)
 
 
-@numba.njit(cache=True)
+@jit
 def candidates(ep, w, data, par, slot0, aux0, mem0, m):
     (still,) = data
     if not still[ep]:
@@ -73,7 +74,7 @@ def candidates(ep, w, data, par, slot0, aux0, mem0, m):
     return m
 
 
-@numba.njit(cache=True)
+@jit
 def predict(w, slot0, aux0):
     w_hv = w.hv
     w_xs = w.xs
@@ -81,7 +82,7 @@ def predict(w, slot0, aux0):
         w_hv[slot0 + i] = w_xs[3 + i]
 
 
-@numba.njit(cache=True)
+@jit
 def jacobian(w, slot0, aux0):
     w_H = w.H
     for i in range(3):
