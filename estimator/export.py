@@ -4,7 +4,10 @@
 - ``bends.parquet``: the navcore 'bends' table.
 - ``centreline.geojson``: a FeatureCollection (RFC 7946: WGS84 [lon_deg, lat_deg, height_m]) with
   the centreline LineString (decimated to ``spacing_m`` of arclength) and one Point per bend.
-- ``centreline.kml``: the same LineString (and bend placemarks), altitudeMode absolute.
+- ``centreline.kml``: the same LineString (and bend placemarks), ``altitudeMode clampToGround``: KML's
+  "absolute" is above mean sea level, the solution's heights are WGS84 ellipsoidal (no geoid here), so
+  the line is drawn on the terrain and the ellipsoidal heights stay in the coordinates (stated in the
+  document's description).
 - ``centreline.csv``: the decimated stations: time_s, arclength_m, lat_deg, lon_deg, height_m,
   roll_deg, pitch_deg, heading_deg (navigation convention) and sigma_e_m, sigma_n_m, sigma_u_m.
 Degrees appear only in these GIS files, as their formats require.
@@ -86,6 +89,17 @@ def write_geojson(path, table, bends=None, spacing_m: float = 0.5, properties: d
     return schema.write_text_atomic(path, json.dumps(obj, separators=(",", ":")) + "\n")
 
 
+KML_HEIGHT_NOTE = ("heights are WGS84 ellipsoidal [m], not above mean sea level: drawn clamped to the ground "
+                   "(KML's absolute mode would read them as orthometric)")
+
+
+def heading_deg_0_360(heading_rad, decimals: int = 5):
+    """Heading in degrees in [0, 360) after rounding to ``decimals`` (np.mod alone gives 360.0 for -1e-15
+    and the CSV's %.5f prints 359.999999 as 360.00000)."""
+    h = np.mod(np.round(np.degrees(np.asarray(heading_rad, float)), decimals), 360.0)
+    return np.where(h >= 360.0, 0.0, h)
+
+
 def write_kml(path, table, bends=None, spacing_m: float = 0.5, name: str = "pigtwin centreline") -> Path:
     idx = decimate_indices(table["arclength_m"], spacing_m)
     lon, lat, h = _coords(table, idx)
@@ -94,13 +108,14 @@ def write_kml(path, table, bends=None, spacing_m: float = 0.5, name: str = "pigt
     coord_text = buf.getvalue().strip()
     parts = ['<?xml version="1.0" encoding="UTF-8"?>',
              '<kml xmlns="http://www.opengis.net/kml/2.2">', "<Document>", f"<name>{escape(name)}</name>",
-             "<Placemark>", f"<name>{escape(name)}</name>", "<LineString>", "<altitudeMode>absolute</altitudeMode>",
+             f"<description>{KML_HEIGHT_NOTE}</description>",
+             "<Placemark>", f"<name>{escape(name)}</name>", "<LineString>", "<altitudeMode>clampToGround</altitudeMode>",
              f"<coordinates>{coord_text}</coordinates>", "</LineString>", "</Placemark>"]
     for b in _bend_points(table, bends):
         parts += ["<Placemark>", f"<name>bend {b['bend_id']}</name>",
                   f"<description>{escape(b['direction'])} {b['angle_deg']:.2f} deg, R {b['radius_m']:.2f} m, "
                   f"s {b['s_start_m']:.2f}-{b['s_end_m']:.2f} m</description>",
-                  "<Point><altitudeMode>absolute</altitudeMode>"
+                  "<Point><altitudeMode>clampToGround</altitudeMode>"
                   f"<coordinates>{b['lon']:.9f},{b['lat']:.9f},{b['h']:.3f}</coordinates></Point>", "</Placemark>"]
     parts += ["</Document>", "</kml>"]
     return schema.write_text_atomic(path, "\n".join(parts) + "\n")
@@ -115,7 +130,7 @@ def write_csv(path, table, spacing_m: float = 0.5) -> Path:
     buf.write("time_s,arclength_m,lat_deg,lon_deg,height_m,roll_deg,pitch_deg,heading_deg,sigma_e_m,sigma_n_m,"
               "sigma_u_m\n")
     a = np.column_stack([g["time_s"], g["arclength_m"], lat, lon, h, np.degrees(g["roll_rad"]),
-                         np.degrees(g["pitch_rad"]), np.mod(np.degrees(g["heading_rad"]), 360.0),
+                         np.degrees(g["pitch_rad"]), heading_deg_0_360(g["heading_rad"]),
                          g["sigma_e_m"], g["sigma_n_m"], g["sigma_u_m"]])
     np.savetxt(buf, a, fmt=["%.4f", "%.4f", "%.9f", "%.9f", "%.4f", "%.5f", "%.5f", "%.5f", "%.4f", "%.4f", "%.4f"],
                delimiter=",")

@@ -137,8 +137,9 @@ def code_sha256() -> str:
                 h.update(p.relative_to(root).as_posix().encode())
                 h.update(p.read_bytes())
     try:
-        import pybullet
+        from twin.pybullet_import import import_pybullet
 
+        pybullet = import_pybullet()
         h.update(str(getattr(pybullet, "__version__", "")).encode())
     except ImportError:
         pass

@@ -257,3 +257,30 @@ def score_slips(true_slips: dict | None, flagged_times: np.ndarray | None, t_spa
             "slip_recall": float(np.mean(detected)) if len(t0s) else float("nan"),
             "slip_flag_precision": float(np.mean(in_slip)) if ft.size else float("nan"),
             "slip_flags": int(ft.size)}
+
+
+def score_welds(welds: dict, truth: dict, sol: dict) -> dict:
+    """Where a dig crew would look for each girth weld: the solution's position at the time the pig passed
+    the weld (truth arclength = the weld's chainage) against the true position there. Welds the pig did not
+    reach are left out. Returns the count, the horizontal error RMS / max and the 3D error RMS at the welds."""
+    s_w = np.asarray(welds.get("s_m", []), float)
+    ts, s_t = np.asarray(truth["time_s"], float), np.asarray(truth["arclength_m"], float)
+    s_mono = np.maximum.accumulate(s_t)
+    tsol = np.asarray(sol["time_s"], float)
+    keep = (s_w >= s_mono[0]) & (s_w <= s_mono[-1])
+    s_w = s_w[keep]
+    if s_w.size == 0 or tsol.size < 2:
+        return {"welds_passed": 0}
+    i = np.clip(np.searchsorted(s_mono, s_w), 0, len(ts) - 1)
+    t_w = ts[i]
+    t_w = t_w[(t_w >= tsol[0]) & (t_w <= tsol[-1])]
+    if t_w.size == 0:
+        return {"welds_passed": 0}
+    org = origin_of(truth)
+    pt = _enu(*(np.interp(t_w, ts, np.asarray(truth[k], float)) for k in ("lat_rad", "lon_rad", "height_m")), org)
+    pe = _enu(*(np.interp(t_w, tsol, np.asarray(sol[k], float)) for k in ("lat_rad", "lon_rad", "height_m")), org)
+    e = pe - pt
+    h = np.hypot(e[:, 0], e[:, 1])
+    return {"welds_passed": int(t_w.size), "weld_horizontal_error_rms_m": float(np.sqrt(np.mean(h ** 2))),
+            "weld_horizontal_error_max_m": float(np.max(h)),
+            "weld_error_3d_rms_m": float(np.sqrt(np.mean(np.sum(e ** 2, axis=1))))}

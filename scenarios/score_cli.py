@@ -1,9 +1,11 @@
 """``pigtwin score DIR``: score the solutions in a run folder against its truth -> DIR/score.json.
 
 Reads DIR/truth.parquet, DIR/labels/*.parquet, DIR/logs/markers.parquet (if any) and the
-solutions DIR/estimate/solution_{filter,smoother,unaided,uncorrected}.parquet (or DIR/solution.parquet as
-``filter`` when the folder came from ``pigtwin estimate``), DIR/estimate/bends.parquet and
-DIR/estimate/odometer_flags.parquet (times the filter rejected the odometer).
+solutions DIR/estimate/solution_{filter,smoother,unaided,uncorrected}.parquet (or the solution.parquet of
+``pigtwin estimate --out DIR`` or ``--out DIR/estimate``, scored as ``smoother`` when its estimate.json
+says it smoothed, else ``filter``), the bends.parquet next to them and DIR/estimate/odometer_flags.parquet
+(times the filter rejected the odometer). score.json carries the estimate.json as its ``estimator``
+section.
 """
 from __future__ import annotations
 
@@ -16,15 +18,38 @@ def add_arguments(parser) -> None:
     parser.add_argument("dir", type=Path, help="run folder (from pigtwin run or pigtwin simulate + estimate)")
 
 
+def _estimate_kind(folder: Path) -> str:
+    """``smoother`` when the estimate.json of a ``pigtwin estimate`` folder says it smoothed, else ``filter``."""
+    from navcore.schema import read_json_or_none
+
+    info = read_json_or_none(folder / "estimate.json")
+    mode = str(info.get("mode", "")) if isinstance(info, dict) else ""
+    return "smoother" if "smoother" in mode else "filter"
+
+
+def estimate_folder(d: Path) -> Path | None:
+    """Where the solution of a ``pigtwin estimate`` run on this folder is: DIR itself (``--out DIR``) or
+    DIR/estimate (``--out DIR/estimate``, the natural place next to logs/); None if neither."""
+    for f in (d, d / "estimate"):
+        if (f / "solution.parquet").exists():
+            return f
+    return None
+
+
 def solutions_in(d: Path) -> dict[str, Path]:
     found = {k: d / "estimate" / f"solution_{k}.parquet" for k in KINDS}
     found = {k: p for k, p in found.items() if p.exists()}
-    if not found and (d / "solution.parquet").exists():
-        found = {"filter": d / "solution.parquet"}
+    if not found:
+        f = estimate_folder(d)
+        if f is not None:
+            found = {_estimate_kind(f): f / "solution.parquet"}
     return found
 
 
-def score_dir(d: Path) -> dict:
+def score_dir(d: Path, base: Path | None = None) -> dict:
+    """Score the solutions of run folder ``d`` -> d/score.json. ``base``: the folder holding the truth and the
+    labels when ``d`` is one processing of another folder's run (``pigtwin run``'s DIR/processings/NAME;
+    its own logs/markers.parquet, if any, are used for the marker scores)."""
     import numpy as np
 
     from navcore.errors import InputError
@@ -34,26 +59,35 @@ def score_dir(d: Path) -> dict:
     d = Path(d)
     if not d.is_dir():
         raise InputError("not a folder", path=d)
-    truth = read_table(d / "truth.parquet", "truth")
+    base = d if base is None else Path(base)
+    truth = read_table(base / "truth.parquet", "truth")
     sols = solutions_in(d)
     if not sols:
-        raise InputError("no solution found (expected estimate/solution_filter.parquet or solution.parquet)", path=d)
-    markers = read_table(d / "logs" / "markers.parquet", "markers") if (d / "logs" / "markers.parquet").exists() else None
+        raise InputError("no solution found (expected estimate/solution_filter.parquet, solution.parquet or "
+                         "estimate/solution.parquet)", path=d)
+    mk = next((f / "logs" / "markers.parquet" for f in (d, base) if (f / "logs" / "markers.parquet").exists()), None)
+    markers = read_table(mk, "markers") if mk is not None else None
     out = {"run": str(d), "kinds": sorted(sols)}
     for kind, p in sols.items():
         out[kind] = sc.score_solution(truth, read_table(p, "solution"), markers=markers)
-    labels = d / "labels"
-    if (labels / "bends.parquet").exists() and (d / "estimate" / "bends.parquet").exists():
+    labels = base / "labels"
+    est_dir = estimate_folder(d) if not (d / "estimate" / "solution_filter.parquet").exists() else d / "estimate"
+    est_dir = est_dir or d / "estimate"
+    if (labels / "bends.parquet").exists() and (est_dir / "bends.parquet").exists():
         out["bends"] = sc.score_bends(read_table(labels / "bends.parquet", "bends"),
-                                      read_table(d / "estimate" / "bends.parquet", "bends"))
-    flags = d / "estimate" / "odometer_flags.parquet"
+                                      read_table(est_dir / "bends.parquet", "bends"))
+    best = next((k for k in ("smoother", "filter") if k in sols), None)
+    if (labels / "welds.parquet").exists() and best is not None:
+        out["welds"] = {"solution": best, **sc.score_welds(read_table(labels / "welds.parquet", "welds"), truth,
+                                                            read_table(sols[best], "solution"))}
+    flags = est_dir / "odometer_flags.parquet"
     if (labels / "slips.parquet").exists() and flags.exists():
         import pyarrow.parquet as pq
 
         ft = pq.read_table(flags).column("time_s").to_numpy()
         out["slips"] = sc.score_slips(read_table(labels / "slips.parquet", "slips"), ft,
                                       (truth["time_s"][0], truth["time_s"][-1]))
-    est = read_json_or_none(d / "estimate" / "estimate.json")
+    est = read_json_or_none(est_dir / "estimate.json")
     if est is None:
         est = read_json_or_none(d / "estimate.json")          # a folder written by `pigtwin estimate`
     if est:

@@ -91,10 +91,15 @@ def _write_logs(truth, sc, out, meta) -> bool:
     fn = getattr(sl, "write_logs", None)
     if fn is None:
         return False
+    fn(truth, sensor_section(sc), sc.seed, Path(out), dict(meta))
+    return True
+
+
+def sensor_section(sc) -> dict:
+    """The sensors section the logs are made from: the scenario's, with its static segment."""
     cfg = dict(sc.sensors)
     cfg.setdefault("static_s", float(sc.drive.static_s))   # the scenario knows its static segment
-    fn(truth, cfg, sc.seed, Path(out), dict(meta))
-    return True
+    return cfg
 
 
 EXIT_INCOMPLETE = 3      # files written, but the pig got stuck or left the bore

@@ -230,13 +230,26 @@ def expected_sim_s(case: Case, length_m: float) -> float:
     return STATIC_S + length_m / v + v / (2 * LAUNCH_ACCEL_MPS2)
 
 
+def survey_markers(receiver_s_m: float | None) -> dict:
+    """The sensors.markers section of a surveyed launcher (s = LAUNCHER_S_M) and receiver (``receiver_s_m``,
+    None: not reached) with SURVEY_SIGMA_M survey sigma; also what ``pigtwin run`` adds for pigtwin's
+    processing with the surveyed launcher and receiver."""
+    arcs = [LAUNCHER_S_M] + ([round(float(receiver_s_m), 2)] if receiver_s_m else [])
+    return {"arclengths_m": arcs, "survey_sigma_h_m": SURVEY_SIGMA_M, "survey_sigma_v_m": SURVEY_SIGMA_M,
+            "detection_jitter_s": 0.02}
+
+
+def receiver_s_m(truth: dict, status: str) -> float | None:
+    """Where the receiver marker sits: RECEIVER_BEFORE_END_M before where the pig stopped (None if it did not
+    reach the end)."""
+    return (float(truth["arclength_m"][-1]) - RECEIVER_BEFORE_END_M) if status == "end" else None
+
+
 def run_sensors(preset: str, survey: bool, receiver_s_m: float | None) -> dict:
     """The scenario's sensors section of one run (what a user writes)."""
     s = {"imu": preset, "static_s": STATIC_S}
     if survey:
-        arcs = [LAUNCHER_S_M] + ([round(float(receiver_s_m), 2)] if receiver_s_m else [])
-        s["markers"] = {"arclengths_m": arcs, "survey_sigma_h_m": SURVEY_SIGMA_M, "survey_sigma_v_m": SURVEY_SIGMA_M,
-                        "detection_jitter_s": 0.02}
+        s["markers"] = survey_markers(receiver_s_m)
     return s
 
 
@@ -323,7 +336,7 @@ def run_one(p: dict) -> dict:
     t0 = time.perf_counter()
     truth = read_table(tfold / "truth.parquet", "truth")
     twin = tdone["twin"]
-    receiver = (float(truth["arclength_m"][-1]) - RECEIVER_BEFORE_END_M) if twin["status"] == "end" else None
+    receiver = receiver_s_m(truth, twin["status"])
     sensors = run_sensors(p["preset"], bool(p["survey"]), receiver)
     est_cfg = run_estimator(bool(p["survey"]))
     sl.write_logs(truth, sensors, case.seed, tmp, {"scenario": f"study-{rid}", "seed": case.seed,

@@ -261,7 +261,10 @@ def simulate_logs(truth: dict, cfg: dict | None, seed: int, twin_slips: dict | N
                    "lat_deg": float(np.rad2deg(truth["lat_rad"][0])), "lon_deg": float(np.rad2deg(truth["lon_rad"][0])),
                    "azimuth_rad": float(truth["heading_rad"][0]), "azimuth_deg": float(np.rad2deg(truth["heading_rad"][0])),
                    "roll_rad": float(truth["roll_rad"][0]), "pitch_rad": float(truth["pitch_rad"][0]),
-                   "q_nb": q0},
+                   "q_nb": q0,
+                   # pipeline chainage of the pig at launch: the estimator adds it to its bend arclengths
+                   # (they are then chainage, comparable with the pipeline's labels)
+                   "chainage_m": float(truth["arclength_m"][0])},
         "static_segment": {"samples": int(n_static), "duration_s": float(t[min(n_static, len(t) - 1)] - t[0])},
         "imu": meta_imu,
         "sensor_model": {"imu": model.to_dict(), "imu_realisation": realisation,

@@ -120,8 +120,9 @@ class Twin:
 
     def __init__(self, cl, sections: list[Section], pig: PigConfig, twin: TwinConfig, drive: DriveConfig,
                  seed: int, bore_inscribed_m: float, urdf_path: Path | None = None):
-        import pybullet as p
+        from twin.pybullet_import import import_pybullet
 
+        p = import_pybullet()
         self.p, self.cl, self.sections = p, cl, sections
         self.pig, self.cfg, self.drive, self.seed = pig, twin, drive, int(seed)
         self.bore_in = float(bore_inscribed_m)
