@@ -241,7 +241,8 @@ def load_family(id_or_path) -> Family:
     if not (p.suffix in (".yaml", ".yml") or p.is_file()):
         p = FAMILIES / f"{s}.yaml"
         if not p.is_file():
-            raise InputError(f"unknown family (library: {', '.join(family_ids())}; or give a .yaml path)", field=s)
+            raise InputError(f"unknown family '{s}' (library: {', '.join(family_ids())}; or give a .yaml path; "
+                             "pigtwin scenarios --family lists them)")
     if not p.is_file():
         raise InputError("family file not found", path=p)
     from navcore.yamlio import read_yaml_file

@@ -259,7 +259,13 @@ def mc_one(p: dict) -> dict:
 
 
 # ----------------------------------------------------------------------------- the study (client side)
-def _prepare_base(out: Path, sc, log) -> dict:
+def summary_heading(ident: dict, vary: str, seed: int, runs: int) -> str:
+    """summary.md's heading in words (not a Python dict): what was varied, over what, how many runs."""
+    what = f"scenario {ident['scenario']}" if "scenario" in ident else f"family {ident.get('family')}"
+    return f"Monte-Carlo study of {what}: {runs} runs, vary {vary}, seed {seed}"
+
+
+def _prepare_base(out: Path, sc, log, progress: bool = False) -> dict:
     """DIR/base: the one physics truth of a noise study (simulated once; reused when it verifies)."""
     from scenarios import dataset as ds
     from scenarios.simulate_cli import simulate_scenario
@@ -272,7 +278,10 @@ def _prepare_base(out: Path, sc, log) -> dict:
     if tmp.exists():
         shutil.rmtree(tmp)
     log(f"simulating the physics truth of {sc.id} (seed {sc.seed}) once")
-    summ = simulate_scenario(sc, tmp, progress=False, log=log)
+
+    def log_final(msg):                 # name the folder the files end up in, not the temporary one
+        log(str(msg).replace(str(tmp), str(base)))
+    summ = simulate_scenario(sc, tmp, progress=progress, log=log_final)
     return ds.finalize(tmp, base, {"run_id": "base", "status": summ["status"], "twin": summ})
 
 
@@ -338,7 +347,7 @@ def run_montecarlo(scenario, runs: int, out, *, vary: str = "noise", seed: int |
     grid = None
     scen_path = None
     if vary == "noise":
-        bd = _prepare_base(out, sc, log)
+        bd = _prepare_base(out, sc, log, progress=progress)
         if bd["status"] != "end":
             log(f"warning: the base run ended with status {bd['status']}")
         from navcore.schema import read_table
@@ -392,7 +401,7 @@ def run_montecarlo(scenario, runs: int, out, *, vary: str = "noise", seed: int |
     stats["failed"] = failures
     write_json_atomic(out / "statistics.json", stats)
     text = summary_table(stats)
-    write_text_atomic(out / "summary.md", f"# Monte-Carlo {ident} vary={vary} seed={S}\n\n```\n{text}\n```\n")
+    write_text_atomic(out / "summary.md", f"# {summary_heading(ident, vary, S, study['runs'])}\n\n```\n{text}\n```\n")
     return stats
 
 
@@ -517,6 +526,9 @@ def plot_study(out: Path, evd: dict, radial: dict, stats: dict, kinds) -> None:
         row[0].axvline(cep, color="k", ls="--", label=f"CEP50 {cep:.3g} m")
         row[0].axvline(stats[kind]["endpoint_cep95_m"], color="C3", ls=":", label=f"CEP95 {stats[kind]['endpoint_cep95_m']:.3g} m")
         row[0].set(xlabel="end-point horizontal error [m]", ylabel="runs", title=f"{kind}: end-point error")
+        from matplotlib.ticker import MaxNLocator
+
+        row[0].yaxis.set_major_locator(MaxNLocator(integer=True))      # run counts are whole numbers
         row[0].legend(fontsize=8)
         row[1].plot(ee, en, ".", ms=4)
         t = np.linspace(0, 2 * np.pi, 200)

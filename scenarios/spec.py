@@ -270,8 +270,8 @@ def resolve_scenario(id_or_path, seed: int | None = None) -> Scenario:
     else:
         lib = LIBRARY / f"{s}.yaml"
         if not lib.is_file():
-            raise InputError(f"unknown scenario (library: {', '.join(library_ids())}; or give a .yaml path)",
-                             field=s)
+            raise InputError(f"unknown scenario '{s}' (library: {', '.join(library_ids())}; or give a .yaml path; "
+                             "pigtwin scenarios lists them)")
         sc = load_scenario(lib)
         if sc.id != s:
             raise InputError(f"id '{sc.id}' does not match the file name '{s}'", path=lib, field="id")

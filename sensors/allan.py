@@ -187,8 +187,35 @@ def plot_allan(path, curves: dict, fits: dict | None = None, unit: str = "", tit
     return path
 
 
+# the fit starts at this many periods of the sensor's bandwidth: shorter taus see the anti-alias filter, not
+# the noise (yang2012-mems static log, 40 Hz: from tau = 0.005 s N came out at 0.03-0.05x and B at 9-21x the
+# preset's values; from 0.5 s = 20 / 40 Hz within 6 %)
+BANDWIDTH_TAUS = 20.0
+
+
+def sensor_bandwidth_hz(log_path, column: str) -> float | None:
+    """The bandwidth of the sensor behind ``column`` from the log's meta.json (next to the Parquet file):
+    ``sensor_model.imu.gyro/accel.bandwidth_hz`` (the twin's logs) or ``imu_datasheet``; None if not given."""
+    import json
+
+    p = Path(log_path).parent / "meta.json"
+    try:
+        meta = json.loads(p.read_text())
+    except (OSError, ValueError):
+        return None
+    part = "gyro" if column.startswith(("gyro", "dtheta")) else "accel" if column.startswith(("accel", "dv")) else None
+    if part is None or not isinstance(meta, dict):
+        return None
+    for imu in ((meta.get("sensor_model") or {}).get("imu"), meta.get("imu_datasheet")):
+        if isinstance(imu, dict) and isinstance(imu.get(part), dict):
+            bw = imu[part].get("bandwidth_hz")
+            if isinstance(bw, (int, float)) and np.isfinite(bw) and bw > 0:
+                return float(bw)
+    return None
+
+
 def main(argv=None) -> int:
-    """``python -m sensors.allan LOG.parquet --columns gyro_x_radps,... --out allan.png``"""
+    """``python -m sensors.allan LOG.parquet --columns gyro_x_radps,... --out allan.png [--tau-min S] [--tau-max S]``"""
     import argparse
     import json
     import sys
@@ -203,8 +230,18 @@ def main(argv=None) -> int:
                     help="comma-separated column names")
     ap.add_argument("--out", type=Path, default=Path("allan.png"), help="PNG to write")
     ap.add_argument("--t-max", type=float, default=None, help="use samples with time_s <= T only (static part)")
+    ap.add_argument("--tau-min", type=float, default=None,
+                    help=f"shortest tau of the fit [s] (default: {BANDWIDTH_TAUS:g} / the sensor bandwidth when the "
+                         "log's meta.json gives it, else every tau)")
+    ap.add_argument("--tau-max", type=float, default=None, help="longest tau of the fit [s] (default: every tau)")
     args = ap.parse_args(argv)
     try:
+        for name in ("tau_min", "tau_max"):
+            v = getattr(args, name)
+            if v is not None and not (np.isfinite(v) and v > 0):
+                raise InputError(f"must be a positive number, got {v}", field=f"--{name.replace('_', '-')}")
+        if args.tau_min is not None and args.tau_max is not None and args.tau_max <= args.tau_min:
+            raise InputError("must be larger than --tau-min", field="--tau-max")
         tab = read_table(args.log)
         t = np.asarray(tab["time_s"], float)
         keep = np.ones(len(t), bool) if args.t_max is None else t <= args.t_max
@@ -215,7 +252,16 @@ def main(argv=None) -> int:
                 raise InputError(f"no such column (have: {', '.join(sorted(tab))})", path=args.log, field=c)
             taus, adev, nc = allan_deviation(np.asarray(tab[c], float)[keep], fs)
             curves[c] = (taus, adev)
-            fits[c] = fit_noise(taus, adev, nc)
+            tmin = args.tau_min
+            if tmin is None:
+                bw = sensor_bandwidth_hz(args.log, c)
+                tmin = BANDWIDTH_TAUS / bw if bw else None
+            sel = (taus >= (tmin or 0.0)) & (taus <= (args.tau_max or np.inf))
+            if sel.sum() < 3:
+                raise InputError(f"fewer than 3 taus in [{tmin}, {args.tau_max}] s (the log spans taus "
+                                 f"{taus[0]:.3g}..{taus[-1]:.3g} s)", field="--tau-min")
+            fits[c] = fit_noise(taus, adev, nc, tau_min=tmin, tau_max=args.tau_max)
+            fits[c]["tau_range_s"] = [tmin, args.tau_max]
         plot_allan(args.out, curves, fits, title=str(args.log))
     except InputError as e:
         print(f"error: {e}", file=sys.stderr)
