@@ -37,77 +37,143 @@ def _save(fig, path: Path) -> Path:
 
 
 
-def plot_track(path, truth, sols: dict, *, title="Horizontal track (seed Fig. 6)"):
+COLORS.update({"scenario": "tab:blue", "pigtwin": "tab:green", "pigtwin-survey": "tab:purple"})
+
+
+def _colour(kind):
+    return COLORS.get(kind, "tab:brown")
+
+
+def plot_track(path, truth, sols: dict, *, title="Horizontal track"):
+    """``sols``: kind -> (label, solution table). Legend and off-scale notes below the axes (never on the data)."""
     plt = _plt()
     org = origin_of(truth)
-    fig, ax = plt.subplots(figsize=(7, 6))
+    fig, ax = plt.subplots(figsize=(10, 9))
     p = enu_of(truth, org)
-    ax.plot(p[:, 0], p[:, 1], color=COLORS["truth"], lw=2.5, alpha=0.5, label=LABELS["truth"])
+    ax.plot(p[:, 0], p[:, 1], color="0.45", lw=4, alpha=0.6, label="truth")
     lo, hi = p[:, :2].min(axis=0), p[:, :2].max(axis=0)
     span = max(hi - lo) if np.all(np.isfinite(hi - lo)) else 1.0
     off = []
-    for kind in ("unaided", "uncorrected", "filter", "smoother"):
-        if kind in sols:
-            q = enu_of(sols[kind], org)
-            ax.plot(q[:, 0], q[:, 1], color=COLORS[kind], lw=1.0, ls="--" if kind in ("unaided", "uncorrected") else "-",
-                    label=LABELS[kind])
-            far = np.max(np.linalg.norm(q[:, :2] - p[0, :2], axis=1))
-            if far > 3 * span + 50:
-                off.append(f"{kind} leaves the frame ({far / 1000:.1f} km from launch)")
-    ax.plot([p[0, 0]], [p[0, 1]], "ko", ms=5)
-    pad = 0.25 * span + 5
+    for kind, (label, sol) in sols.items():
+        q = enu_of(sol, org)
+        ax.plot(q[:, 0], q[:, 1], color=_colour(kind), lw=1.3, ls="--" if kind in ("unaided", "uncorrected") else "-",
+                label=label)
+        far = np.max(np.linalg.norm(q[:, :2] - p[0, :2], axis=1))
+        if far > 3 * span + 50:
+            off.append(f"{label} leaves the frame ({far / 1000:.1f} km from launch)")
+    ax.plot([p[0, 0]], [p[0, 1]], "k^", ms=8, label="launch")
+    pad = 0.15 * span + 5
     ax.set_xlim(lo[0] - pad, hi[0] + pad)
     ax.set_ylim(lo[1] - pad, hi[1] + pad)
-    if off:
-        ax.text(0.01, 0.01, "; ".join(off), transform=ax.transAxes, fontsize=8, color="0.3")
     ax.set_xlabel("East of launch [m]")
     ax.set_ylabel("North of launch [m]")
     ax.set_aspect("equal", adjustable="box")
     ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=2, fontsize=9, frameon=False)
+    if off:
+        fig.text(0.5, 0.005, "; ".join(off), ha="center", fontsize=8, color="0.3")
     ax.set_title(title)
     return _save(fig, path)
 
 
-def plot_error_vs_distance(path, evd: dict, *, title="Horizontal error vs distance"):
-    """``evd``: kind -> output of scenarios.score.error_vs_distance."""
+def _shade_bends(ax, bends, s0_m=0.0):
+    if bends is None:
+        return
+    for i, (a, b) in enumerate(zip(bends["s_start_m"], bends["s_end_m"])):
+        ax.axvspan(a - s0_m, b - s0_m, color="0.5", alpha=0.15, lw=0, label="labelled bend" if i == 0 else None)
+
+
+def plot_error_vs_distance(path, evd: dict, *, bends=None, s0_m: float = 0.0, title="Position error along the run"):
+    """``evd``: kind -> (label, output of scenarios.score.error_vs_distance). Three panels: horizontal error with
+    the 3-sigma band, along-track and cross-track error (signed, along the truth's direction of travel);
+    labelled bends shaded (chainage - ``s0_m`` = distance from launch)."""
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(9, 4.5))
-    for kind in ("unaided", "uncorrected", "filter", "smoother"):
-        if kind not in evd:
-            continue
-        d = evd[kind]
-        ax.plot(d["distance_m"], d["horizontal_m"], color=COLORS[kind], lw=1.0, label=LABELS[kind])
-        if kind in ("filter", "smoother") and "sigma_h_m" in d:
-            ax.fill_between(d["distance_m"], 0, 3 * d["sigma_h_m"], color=COLORS[kind], alpha=0.15,
-                            label=f"{kind} 3-sigma (horizontal)")
-    ax.set_xlabel("true distance travelled [m]")
-    ax.set_ylabel("horizontal error [m]")
-    if "unaided" in evd and any(k in evd for k in ("filter", "smoother")):
-        top = max(np.max(3 * evd[k].get("sigma_h_m", evd[k]["horizontal_m"])) for k in ("filter", "smoother")
-                  if k in evd)
-        top = max(top, max(np.max(evd[k]["horizontal_m"]) for k in ("filter", "smoother") if k in evd))
-        ax.set_ylim(0, 1.5 * top if top > 0 else 1)
-        ax.text(0.01, 0.97, f"unaided reaches {np.max(evd['unaided']['horizontal_m']):.1f} m (off scale)",
-                transform=ax.transAxes, va="top", fontsize=8, color=COLORS["unaided"])
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="upper right")
-    ax.set_title(title)
+    fig, axs = plt.subplots(3, 1, figsize=(10, 9), sharex=True)
+    tops = []
+    for kind, (label, d) in evd.items():
+        c = _colour(kind)
+        ls = "--" if kind in ("unaided", "uncorrected") else "-"
+        axs[0].plot(d["distance_m"], d["horizontal_m"], color=c, lw=1.0, ls=ls, label=label)
+        if "sigma_h_m" in d and np.any(d["sigma_h_m"] > 0):
+            axs[0].fill_between(d["distance_m"], 0, 3 * d["sigma_h_m"], color=c, alpha=0.12)
+        if kind != "unaided":
+            tops.append(np.max(d["horizontal_m"]))
+        e = d["est_enu"][:, :2] - d["true_enu"][:, :2]
+        tt = np.gradient(d["true_enu"][:, :2], axis=0)
+        n = np.linalg.norm(tt, axis=1, keepdims=True)
+        tt = np.where(n > 1e-9, tt / np.maximum(n, 1e-12), np.nan)
+        tt = _ffill(tt)
+        along = np.sum(e * tt, axis=1)
+        cross = tt[:, 0] * e[:, 1] - tt[:, 1] * e[:, 0]      # positive: estimate to the left of the truth
+        axs[1].plot(d["distance_m"], along, color=c, lw=1.0, ls=ls)
+        axs[2].plot(d["distance_m"], cross, color=c, lw=1.0, ls=ls)
+    if "unaided" in evd and tops:
+        axs[0].set_ylim(0, 1.3 * max(tops))
+        axs[0].text(0.01, 0.97, f"unaided reaches {np.max(evd['unaided'][1]['horizontal_m']):.1f} m (off scale)",
+                    transform=axs[0].transAxes, va="top", fontsize=8, color=COLORS["unaided"])
+    for ax in axs:
+        _shade_bends(ax, bends, s0_m)
+        ax.grid(alpha=0.3)
+    axs[0].set_ylabel("horizontal error [m]\n(shaded: 3-sigma)")
+    axs[1].set_ylabel("along-track error [m]\n(+ ahead of the pig)")
+    axs[2].set_ylabel("cross-track error [m]\n(+ left of the pig)")
+    axs[1].axhline(0, color="k", lw=0.5)
+    axs[2].axhline(0, color="k", lw=0.5)
+    axs[2].set_xlabel("true distance from launch [m]")
+    h, lab = axs[0].get_legend_handles_labels()
+    fig.legend(h, lab, loc="lower center", ncol=3, fontsize=9, frameon=False, bbox_to_anchor=(0.5, -0.02))
+    axs[0].set_title(title)
+    fig.subplots_adjust(bottom=0.1)
     return _save(fig, path)
 
 
-def plot_height(path, truth, sols: dict, distance_m):
+def _ffill(a):
+    a = np.array(a, float)
+    for j in range(a.shape[1]):
+        col = a[:, j]
+        ok = np.isfinite(col)
+        if ok.any():
+            idx = np.where(ok, np.arange(len(col)), 0)
+            np.maximum.accumulate(idx, out=idx)
+            col[:] = col[idx]
+            first = np.argmax(ok)
+            col[:first] = col[first]
+    return np.nan_to_num(a)
+
+
+def plot_height(path, truth, sols: dict):
+    """Heights against the truth's distance from launch at each solution time (every curve ends where the truth
+    ends: an estimate's own path length would run longer by its noise)."""
+    from scenarios.score import align
+
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(9, 3.5))
-    ax.plot(distance_m(truth), truth["height_m"], color="k", lw=2, alpha=0.5, label="truth")
-    for kind in ("filter", "smoother", "uncorrected"):
-        if kind in sols:
-            ax.plot(distance_m(sols[kind]), sols[kind]["height_m"], color=COLORS[kind], lw=1, label=LABELS[kind])
-    ax.set_xlabel("distance [m]")
+    fig, ax = plt.subplots(figsize=(10, 3.8))
+    org = origin_of(truth)
+    pt = enu_of(truth, org)
+    dist = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(pt, axis=0), axis=1))]
+    ax.plot(dist, truth["height_m"], color="0.45", lw=3, alpha=0.6, label="truth")
+    tt = np.asarray(truth["time_s"], float)
+    for kind, (label, sol) in sols.items():
+        m, tr = align(truth, sol)
+        d = np.interp(tr["time_s"], tt, dist)
+        ax.plot(d, np.asarray(sol["height_m"])[m], color=_colour(kind), lw=1,
+                ls="--" if kind in ("unaided", "uncorrected") else "-", label=label)
+    ax.set_xlim(0, dist[-1])
+    ax.set_xlabel("true distance from launch [m]")
     ax.set_ylabel("ellipsoidal height [m]")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=3, frameon=False)
     ax.set_title("Height profile")
+    return _save(fig, path)
+
+
+def plot_image(path, img, title: str):
+    plt = _plt()
+    h, w = img.shape[:2]
+    fig, ax = plt.subplots(figsize=(w / 110, h / 110 + 0.4))
+    ax.imshow(img)
+    ax.set_axis_off()
+    ax.set_title(title, fontsize=9)
     return _save(fig, path)
 
 
@@ -128,27 +194,36 @@ def plot_imu(path, imu: dict, *, title="IMU data (seed Fig. 4)"):
     return _save(fig, path)
 
 
+ERROR_STATE_AXES = {"attitude_deg": (("roll", "pitch", "heading"), "attitude error [deg]"),
+                    "velocity_mps": (("E", "N", "U"), "velocity error [m/s]"),
+                    "position_m": (("E", "N", "U"), "position error [m]"),
+                    "gyro_bias_degps": (("x", "y", "z"), "gyro bias [deg/s]"),
+                    "accel_bias_mg": (("x", "y", "z"), "accel. bias [mg]")}
+
+
 def plot_error_states(path, states: dict, *, title="Estimated error states (seed Fig. 5)"):
-    """``states``: dict with time_s and arrays attitude_deg (N,3), velocity_mps (N,3), position_m (N,3),
-    optionally gyro_bias_degps (N,3), accel_bias_mg (N,3) and their 1-sigma ``*_sigma``."""
+    """``states``: dict with time_s and arrays attitude_deg (N,3: roll, pitch, heading), velocity_mps (N,3),
+    position_m (N,3), optionally gyro_bias_degps (N,3), accel_bias_mg (N,3), their 1-sigma ``*_sigma`` and the
+    true biases ``*_true`` (dashed)."""
     plt = _plt()
-    groups = [k for k in ("attitude_deg", "velocity_mps", "position_m", "gyro_bias_degps", "accel_bias_mg")
-              if k in states]
-    fig, axs = plt.subplots(len(groups), 1, figsize=(9, 2.3 * len(groups)), sharex=True)
+    groups = [k for k in ERROR_STATE_AXES if k in states]
+    fig, axs = plt.subplots(len(groups), 1, figsize=(10, 2.4 * len(groups)), sharex=True)
     axs = np.atleast_1d(axs)
     t = states["time_s"]
-    names = {"attitude_deg": ("E", "N", "U"), "velocity_mps": ("E", "N", "U"), "position_m": ("E", "N", "U")}
     for ax, g in zip(axs, groups):
+        names, ylabel = ERROR_STATE_AXES[g]
         y = np.asarray(states[g])
         for i, c in enumerate(("tab:red", "tab:green", "tab:blue")):
-            lab = names.get(g, ("x", "y", "z"))[i]
-            ax.plot(t, y[:, i], color=c, lw=0.8, label=lab)
+            ax.plot(t, y[:, i], color=c, lw=0.8, label=names[i] + (" estimated" if f"{g}_true" in states else ""))
             if f"{g}_sigma" in states:
                 s = np.asarray(states[f"{g}_sigma"])[:, i]
                 ax.fill_between(t, -s, s, color=c, alpha=0.1)
-        ax.set_ylabel(g.replace("_", " "))
+            if f"{g}_true" in states:
+                ax.plot(t, np.asarray(states[f"{g}_true"])[:, i], color=c, lw=1.0, ls="--", label=f"{names[i]} true")
+        ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, ncol=3, loc="upper right")
+        ax.legend(fontsize=7, ncol=6 if f"{g}_true" in states else 3, loc="upper left", bbox_to_anchor=(1.0, 1.0),
+                  frameon=False)
     axs[-1].set_xlabel("time [s]")
     axs[0].set_title(title + " (shaded: filter 1-sigma)")
     return _save(fig, path)
@@ -156,7 +231,7 @@ def plot_error_states(path, states: dict, *, title="Estimated error states (seed
 
 def plot_bends(path, true_bends: dict, found: dict | None, curvature: dict | None = None):
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(9, 3.5))
+    fig, ax = plt.subplots(figsize=(10, 4.2))
     if curvature is not None:
         cs, ck = np.asarray(curvature["s_m"]), np.asarray(curvature["curvature_1pm"])
         ds = np.median(np.diff(cs)) if cs.size > 1 else 1.0
@@ -177,36 +252,13 @@ def plot_bends(path, true_bends: dict, found: dict | None, curvature: dict | Non
         ax.text(0.5 * (a + b), 1.02, f"{np.rad2deg(ang):.0f}", transform=ax.get_xaxis_transform(), ha="center",
                 fontsize=7)
     if found is not None and len(found.get("s_start_m", [])):
-        for i, (a, b) in enumerate(zip(found["s_start_m"], found["s_end_m"])):
+        for i, (a, b, ang) in enumerate(zip(found["s_start_m"], found["s_end_m"], found["angle_rad"])):
             ax.axvspan(a, b, ymin=0, ymax=0.06, color="tab:orange", alpha=0.9, label="detected bend" if i == 0 else None)
-    ax.set_xlabel("arclength [m]")
+            ax.text(0.5 * (a + b), 0.075, f"{np.rad2deg(abs(ang)):.0f}", transform=ax.get_xaxis_transform(),
+                    ha="center", fontsize=7, color="tab:orange")
+    ax.set_xlabel("chainage [m]")
     ax.set_ylabel("curvature [1/m]")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="upper right")
-    ax.set_title("Bends: detected vs labelled (labels: angle in degrees)", pad=14)
-    return _save(fig, path)
-
-
-def plot_3d(path, truth, sols: dict, *, image=None):
-    plt = _plt()
-    org = origin_of(truth)
-    ncols = 2 if image is not None else 1
-    fig = plt.figure(figsize=(7 * ncols, 6))
-    ax = fig.add_subplot(1, ncols, 1, projection="3d")
-    p = enu_of(truth, org)
-    ax.plot(p[:, 0], p[:, 1], p[:, 2], color="k", lw=2, alpha=0.5, label="true centreline")
-    for kind in ("filter", "smoother"):
-        if kind in sols:
-            q = enu_of(sols[kind], org)
-            ax.plot(q[:, 0], q[:, 1], q[:, 2], color=COLORS[kind], lw=1, label=f"estimated ({kind})")
-    ax.set_xlabel("E [m]")
-    ax.set_ylabel("N [m]")
-    ax.set_zlabel("U [m]")
-    ax.legend(fontsize=8)
-    ax.set_title("Pipeline in 3D: true and estimated centrelines")
-    if image is not None:
-        ax2 = fig.add_subplot(1, 2, 2)
-        ax2.imshow(image)
-        ax2.set_axis_off()
-        ax2.set_title("pig in the pipe at a bend (pybullet offscreen render)")
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=4, frameon=False)
+    ax.set_title("Bends: detected (orange, estimated angle) vs labelled (grey, angle on top) in degrees", pad=14)
     return _save(fig, path)
