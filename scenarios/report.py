@@ -401,7 +401,7 @@ def write_report(out: Path, res: dict | None, score: dict, sc=None, comparison: 
     trows = simulated_rows(out, sc, twin, meta)
     run_rows = [("pigtwin", f"version {_e(_version())}, commit {_e(_git_commit())}"),
                 ("generated", _e(datetime.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z"))),
-                ("run time", ", ".join(f"{k.replace('_s', '').replace('_', ' ')} {v:.0f} s" for k, v in times.items()
+                ("run time", ", ".join(f"{k[:-2].replace('_', ' ')} {v:.0f} s" for k, v in times.items()
                                        if isinstance(v, (int, float)) and k != "total_s_before_report")
                  + " (the report itself is timed in comparison.json)")]
     figs = []

@@ -110,5 +110,5 @@ def figure(truth: dict, estimates: dict, *, centreline=None, bends=None, welds=N
 def html_div(fig) -> str:
     """The figure as one <div> with plotly.js embedded (offline), with no "http" in it."""
     html = fig.to_html(full_html=False, include_plotlyjs=True, default_width="100%",
-                       config={"displaylogo": False, "showLink": False, "responsive": True})
+                       config={"displaylogo": False, "responsive": True})
     return no_http(html)
