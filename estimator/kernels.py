@@ -12,9 +12,10 @@ its compiled code depends on, and imported from there, so that
   sources (same text -> same file -> same cache); any change to a stage, an observation module or
   navcore's numba helpers gives a new name, i.e. a fresh compile (numba itself does not notice
   changes in called functions of other files);
-- one module per filter: a run compiles only the UKF or only the EKF path.
+- one module per filter and smoothing: a run compiles only the UKF or only the EKF path, and the
+  smoother's stages only when it smooths.
 
-``kernel(layout, "ukf")`` returns the generated module (``run_loop``, ``build_rows``,
+``kernel(layout, "ukf", smooth)`` returns the generated module (``run_loop``, ``build_rows``,
 ``predict_points``, ``jacobian_rows``, ``after_update``). The first call per set and filter on a
 machine prints one line saying that the filter is being compiled.
 """
@@ -124,14 +125,16 @@ def _dispatch_source(lay: Layout) -> str:
     return "\n".join(head + imp + b + p + j + a) + "\n"
 
 
-def kernel_source(lay: Layout, filt: str) -> str:
-    """The generated module's text: dispatch section, the loop template, the filter binding."""
+def kernel_source(lay: Layout, filt: str, smooth: bool = True) -> str:
+    """The generated module's text: dispatch section, the loop template, the filter binding and
+    ``SMOOTH`` (a compile-time constant: numba prunes the smoother's branches of a filter-only kernel,
+    so a run that does not smooth does not compile the smoother's stages)."""
     if filt not in ("ukf", "ekf"):
         raise ValueError(f"filter must be 'ukf' or 'ekf', got {filt!r}")
     here = Path(__file__).resolve().parent
     template = (here / "loop_template.py").read_text()
-    return (_dispatch_source(lay) + "\n\n# " + "-" * 75 + " loop_template.py\n" + template
-            + f"\n\n_predict, _update = predict_{filt}, update_{filt}\n")
+    return (_dispatch_source(lay) + f"\n\nSMOOTH = {bool(smooth)}\n\n# " + "-" * 75 + " loop_template.py\n"
+            + template + f"\n\n_predict, _update = predict_{filt}, update_{filt}\n")
 
 
 def _dependency_hash(lay: Layout, text: str) -> str:
@@ -150,16 +153,17 @@ def _dependency_hash(lay: Layout, text: str) -> str:
     return h.hexdigest()[:16]
 
 
-def kernel(lay: Layout, filt: str):
-    """The compiled-kernel module for this observation set and filter (generated on first use)."""
+def kernel(lay: Layout, filt: str, smooth: bool = True):
+    """The compiled-kernel module for this observation set, filter and smoothing (generated on
+    first use)."""
     with _LOCK:
-        return _kernel(lay, filt)
+        return _kernel(lay, filt, bool(smooth))
 
 
-def _kernel(lay: Layout, filt: str):
-    text = kernel_source(lay, filt)
+def _kernel(lay: Layout, filt: str, smooth: bool):
+    text = kernel_source(lay, filt, smooth)
     key = _dependency_hash(lay, text)
-    name = f"pigtwin_kernel_{filt}_{key}"
+    name = f"pigtwin_kernel_{filt}{'_smooth' if smooth else ''}_{key}"
     mod = _LOADED.get(name)
     if mod is not None:
         return mod

@@ -18,11 +18,11 @@ import numba
 import numpy as np
 
 from estimator.filter_linalg import chol_lower
-from estimator.stages import (clear_epoch_outputs, ekf_update, epoch_model, epoch_reset, feedback, imu_sample,
-                              loop_start, mark_readmitted, predict_ekf, predict_ukf, readmit_rows,
-                              rejection_timers,
-                              smoother_close_node, smoother_open_node, smoother_propagate, store, ukf_finish,
-                              ukf_update)
+from estimator.filter_linalg import symmetrize
+from estimator.stages import (clear_epoch_outputs, ekf_start, ekf_update_row, epoch_model, epoch_reset, feedback,
+                              imu_sample, loop_start, mark_readmitted, predict_ekf, predict_ukf, readmit_rows,
+                              rejection_timers, smoother_close_node, smoother_open_node, smoother_propagate,
+                              smoother_reset, smoother_sums_ekf, smoother_sums_ukf, store, ukf_finish, ukf_update)
 from navcore.jit import jit
 
 # The generated dispatch section defines build_rows, predict_points, jacobian_rows, after_update;
@@ -32,24 +32,34 @@ from navcore.jit import jit
 @jit
 def update_ukf(w, out, ep, m, lp, nc, sums):
     """UKF measurement update of the epoch's m candidate rows (sigma points redrawn from the
-    prediction; observations evaluated at each point by the generated ``predict_points``)."""
-    ms = np.int64(0)
+    prediction; observations evaluated at each point by the generated ``predict_points``);
+    sums: add the accepted rows to the smoother's chunk sums."""
     if m > 0:
         chol_lower(w.Pm, w.Lm, w.xm.shape[0])
         predict_points(w, m, lp)  # noqa: F821 (generated)
         ms = ukf_update(w, m, lp, nc)
+        if SMOOTH:  # noqa: F821 (generated)
+            if sums and ms > 0:
+                smoother_sums_ukf(w, ms)
     else:
         for i in range(w.xm.shape[0]):
             w.x_out[i] = w.xm[i]
-    ukf_finish(w, out, ep, m, ms, sums)
+    ukf_finish(w, out, ep, m)
 
 
 @jit
 def update_ekf(w, out, ep, m, lp, nc, sums):
-    """EKF update: the active observations' Jacobian rows at x = 0, then sequential scalars."""
+    """EKF update: the active observations' Jacobian rows at x = 0, then sequential scalars (each
+    accepted row added to the smoother's chunk sums when sums)."""
+    ekf_start(w)
     if m > 0:
         jacobian_rows(w)  # noqa: F821 (generated)
-    ekf_update(w, out, ep, m, nc, sums)
+        for a in range(m):
+            q, S, ok = ekf_update_row(w, out, ep, a, nc)
+            if SMOOTH:  # noqa: F821 (generated)
+                if ok and sums:
+                    smoother_sums_ekf(w, w.row_slot[a], q, S)
+        symmetrize(w.P, w.x.shape[0])
 
 
 @jit
@@ -60,8 +70,10 @@ def run_loop(imu, init, lp, data, par, use, w, out):
     observation (1 = on); w: stages.Work; out: stages.LoopOut (filled)."""
     n_ep = out.nav.shape[0]
     nx = w.x.shape[0]
-    smooth = lp.node_every > 0
     loop_start(w, init, out, lp, imu)
+    if SMOOTH:  # noqa: F821 (generated)
+        out.node_epoch[0] = 0
+        smoother_reset(w)
     # np.int64(0), not 0: numba would compile the stages they reach once more for the literal 0
     ep = np.int64(0)
     n_nodes = np.int64(0)
@@ -76,7 +88,7 @@ def run_loop(imu, init, lp, data, par, use, w, out):
         epoch_model(w, lp, imu, ep)
         _predict(w, lp)  # noqa: F821 (generated)
         is_node = False
-        if smooth:
+        if SMOOTH:  # noqa: F821 (generated)
             smoother_propagate(w)
             is_node = (ep % lp.node_every == 0) or (ep == n_ep - 1)
             if is_node:
@@ -85,12 +97,13 @@ def run_loop(imu, init, lp, data, par, use, w, out):
         readmit_rows(w, m, lp)
         clear_epoch_outputs(out, ep)
         nc = 0 if release else lp.n_consider
-        _update(w, out, ep, m, lp, nc, smooth and not is_node)  # noqa: F821 (generated)
+        _update(w, out, ep, m, lp, nc, not is_node)  # noqa: F821 (generated)
         after_update(ep, w, out, par)  # noqa: F821 (generated)
         rejection_timers(w, out, ep)
         mark_readmitted(w, out, ep, m)
-        if smooth and is_node:
-            n_nodes = smoother_close_node(w, out, n_nodes, ep)
+        if SMOOTH:  # noqa: F821 (generated)
+            if is_node:
+                n_nodes = smoother_close_node(w, out, n_nodes, ep)
         feedback(w)
         store(w, out, ep)
         epoch_reset(w, dt)

@@ -184,7 +184,7 @@ def run_filter(imu, init, obs: dict, cfg: EstimatorConfig, k0: int, dec: int, w_
     w.readmit[:] = [1 if o.readmit else 0 for o in lay.observations]
     lp = loop_parameters(cfg, nx, k0, dec, w_sign, node_every)
     par = obs_registry.params_all(lay, cfg, obs["ctx"])
-    mod = kernels.kernel(lay, cfg.filter)
+    mod = kernels.kernel(lay, cfg.filter, smooth)
     t0 = kernels.announce_compile(mod, cfg.filter)
     n_nodes = mod.run_loop(imu, init, lp, obs["data"], par, lay.use_flags(cfg), w, out)
     kernels.compiled(mod)

@@ -18,6 +18,15 @@ by ``make_work``, passed by reference); settings come as named records (``LoopPa
 parameter record per observation). Frames (docs/conventions.md): ``C_nb`` with ``v_n = C_nb @ v_b``, ENU; ``f_b``,
 ``dtheta_b``, ``dvel_b`` body-frame (x forward, y left, z up); ``q_nb`` scalar-last.
 
+Reference counts (speed). Reading a record field (``w.P``) takes a reference to its array: numba
+emits an out-of-line atomic NRT_incref / NRT_decref pair, and removes the pair only when it can
+see both ends, i.e. when the local does not live across a call to another compiled function (the
+call's error-return path leaves without the decref) or a branch it cannot follow. So: a stage that
+runs once an epoch binds the fields its loops use to locals at its top (one pair per field per
+call, then plain loads in the loops); a function called many times an epoch (``ukf_sigma_point``,
+``imu_sample``, the observations' ``predict``) reads fields where it uses them, and makes its calls
+before it binds anything. ``tests/test_architecture.py`` counts what is left on the hot path.
+
 Smoother bookkeeping (exact RTS at *nodes*, low memory). Nodes are every ``node_every`` epochs.
 Over a chunk from node j to node j+M the forward pass accumulates
   C = cov(e_j^+, e_k)  (C <- C Phi^T at each prediction, C <- C - L K^T at each update,
@@ -495,8 +504,10 @@ def smoother_sums_ukf(w, ms):
 
 
 @jit
-def smoother_sums_ekf(w, h, q, S):
-    """EKF scalar update inside a chunk: L = C h^T; a += L nu/S; D += L L^T/S; C -= L (ph/S)^T."""
+def smoother_sums_ekf(w, slot, q, S):
+    """EKF scalar update (Jacobian row h = w.H[slot]) inside a chunk: L = C h^T; a += L nu/S;
+    D += L L^T/S; C -= L (ph/S)^T."""
+    h = w.H[slot]
     w_Cs = w.Cs
     w_D_acc = w.D_acc
     w_a_acc = w.a_acc
@@ -699,8 +710,8 @@ def ukf_gain(w, m, ms):
 
 
 @jit
-def ukf_finish(w, out, ep, m, ms, smooth_sums):
-    """Flags and normalised innovations of the epoch; smoother sums; x, P <- the update."""
+def ukf_finish(w, out, ep, m):
+    """Flags and normalised innovations of the epoch; x, P <- the update."""
     out_flag = out.flag
     out_nrm = out.nrm
     w_P = w.P
@@ -714,8 +725,6 @@ def ukf_finish(w, out, ep, m, ms, smooth_sums):
     for a in range(m):
         out_nrm[ep, w_row_slot[a]] = w_nis[a]
         out.flag[ep, w_row_slot[a]] = 1 if w_sel[a] == 1 else 2
-    if smooth_sums and ms > 0:
-        smoother_sums_ukf(w, ms)
     for i in range(nx):
         w_x[i] = w_x_out[i]
         for k in range(nx):
@@ -724,20 +733,10 @@ def ukf_finish(w, out, ep, m, ms, smooth_sums):
 
 # --------------------------------------------------------------------------- EKF update
 @jit
-def ekf_update(w, out, ep, m, nc, smooth_sums):
-    """Sequential scalar updates of the m candidate rows (Jacobian rows in w.H by slot), each gated
-    on its normalised innovation, Schmidt consider states held, smoother sums per accepted row."""
-    out_flag = out.flag
-    out_nrm = out.nrm
-    w_H = w.H
+def ekf_start(w):
+    """The sequential EKF update starts from the prediction: x, P <- xm, Pm."""
     w_P = w.P
     w_Pm = w.Pm
-    w_ph = w.ph
-    w_row_hi = w.row_hi
-    w_row_lo = w.row_lo
-    w_row_r = w.row_r
-    w_row_slot = w.row_slot
-    w_row_z = w.row_z
     w_x = w.x
     w_xm = w.xm
     nx = w_x.shape[0]
@@ -745,18 +744,20 @@ def ekf_update(w, out, ep, m, nc, smooth_sums):
         w_x[i] = w_xm[i]
         for k in range(nx):
             w_P[i, k] = w_Pm[i, k]
-    for a in range(m):
-        o = w_row_slot[a]
-        consider_save(w, w_x, w_P, nc)
-        q, S, ok = ekf_update_scalar(w_x, w_P, w_H[o], w_row_z[a], w_row_r[a], w_row_lo[a], w_row_hi[a], w_ph,
-                                     False)
-        consider_restore(w, w_x, w_P, nc)
-        out.nrm[ep, o] = q
-        out.flag[ep, o] = 1 if ok else 2
-        if ok and smooth_sums:
-            smoother_sums_ekf(w, w_H[o], q, S)
-    if m > 0:
-        symmetrize(w_P, nx)
+
+
+@jit
+def ekf_update_row(w, out, ep, a, nc):
+    """Scalar update of candidate row a (Jacobian row in w.H by slot), gated on its normalised
+    innovation, Schmidt consider states held; returns (normalised innovation, S, accepted)."""
+    o = w.row_slot[a]
+    consider_save(w, w.x, w.P, nc)
+    q, S, ok = ekf_update_scalar(w.x, w.P, w.H[o], w.row_z[a], w.row_r[a], w.row_lo[a], w.row_hi[a], w.ph,
+                                 False)
+    consider_restore(w, w.x, w.P, nc)
+    out.nrm[ep, o] = q
+    out.flag[ep, o] = 1 if ok else 2
+    return q, S, ok
 
 
 # --------------------------------------------------------------------------- feedback, output
@@ -831,7 +832,7 @@ def store(w, out, ep):
 
 @jit
 def loop_start(w, init, out, lp, imu):
-    """Navigator and covariance from the initial state; epoch 0 stored; first smoother chunk."""
+    """Navigator and covariance from the initial state; epoch 0 stored."""
     out_node_epoch = out.node_epoch
     w_P = w.P
     w_b_a = w.b_a
@@ -855,9 +856,6 @@ def loop_start(w, init, out, lp, imu):
         for k in range(nx):
             w_P[i, k] = init.P[i, k]
     store(w, out, np.int64(0))
-    if lp.node_every > 0:
-        out.node_epoch[0] = 0
-        smoother_reset(w)
     imu_start(w, imu, lp.k0)
 
 

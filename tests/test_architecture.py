@@ -67,3 +67,45 @@ def test_work_record_constructor_covers_every_field():
     assert n == len(stages._WORK_FIELDS)
     src = inspect.getsource(stages._new_out.py_func)
     assert sum(isinstance(n, ast.Subscript) for n in ast.walk(ast.parse(src))) == len(stages._OUT_FIELDS)
+
+
+_NRT_PROBE = r'''
+import numpy as np
+from numba import typeof, types
+from estimator import stages as S
+from estimator.observations import nhc, odometer, pendulum
+w = S.make_work(15, 11, 5, 6, 4)
+imu = S.ImuInput(np.zeros(10), np.zeros((10, 3)), np.zeros((10, 3)), np.zeros((10, 2)))
+W, i64, f64 = typeof(w), types.int64, types.float64
+hot = {"ukf_sigma_point": (S.ukf_sigma_point, (W, i64, f64, i64)),
+       "imu_sample": (S.imu_sample, (W, typeof(imu), i64, f64)),
+       "odometer.predict": (odometer.predict, (W, types.literal(3), types.literal(0))),
+       "nhc.predict": (nhc.predict, (W, types.literal(4), types.literal(0))),
+       "pendulum.predict": (pendulum.predict, (W, types.literal(6), types.literal(0)))}
+for name, (f, sig) in hot.items():
+    f.compile(sig)
+    ir = f.inspect_llvm(sig)
+    bodies = [b for b in ir.split("\ndefine ")[1:] if "cpython" not in b[:300] and "cfunc." not in b[:300]
+              and not b.startswith("linkonce_odr void @NRT")]
+    assert any(f.py_func.__name__ in b[:300] for b in bodies), name   # the function itself was compiled here
+    n = sum(b.count("call void @NRT_incref") + b.count("call void @NRT_decref") for b in bodies)
+    print(name, n)
+'''
+
+
+def test_hot_path_has_no_reference_count_calls(tmp_path):
+    """The functions that run 2 nx + 1 times an epoch or every IMU sample keep no NRT incref /
+    decref call (each an out-of-line atomic; see "Reference counts" in estimator/stages.py):
+    compiled afresh (empty numba cache) and counted in their optimized LLVM IR."""
+    import os
+    import subprocess
+    import sys
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "nb"))
+    r = subprocess.run([sys.executable, "-c", _NRT_PROBE], capture_output=True, text=True, env=env,
+                       cwd=str(__import__("pathlib").Path(__file__).resolve().parents[1]))
+    assert r.returncode == 0, r.stderr[-2000:]
+    counts = dict((ln.split()[0], int(ln.split()[1])) for ln in r.stdout.splitlines())
+    assert len(counts) == 5
+    # imu_sample keeps one pair: the ImuInput record passed on to reverse_earth_rate's branch
+    assert counts.pop("imu_sample") <= 2, counts
+    assert all(n == 0 for n in counts.values()), counts
