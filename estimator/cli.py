@@ -34,6 +34,31 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-gap-s", type=float, default=None, help="longest IMU gap bridged by interpolation [s]")
     p.add_argument("--rate-hz", type=float, default=100.0, help="output rate of a --no-aiding solution [Hz]")
     p.add_argument("--spacing-m", type=float, default=0.5, help="station spacing of the GIS exports [m]")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (also off when stderr is not a terminal)")
+
+
+class _FilterProgress:
+    """A tqdm bar over the forward filter (estimator.runner.run_filter runs it in pieces and reports the
+    fraction done); update is None when not shown, which runs the filter in one piece."""
+
+    def __init__(self, show: bool):
+        self.bar = None
+        if show:
+            from tqdm import tqdm
+            self.bar = tqdm(total=1000, desc="filter", unit="", file=sys.stderr, leave=False,
+                            bar_format="{desc}: {percentage:3.0f}% |{bar}| {elapsed} < {remaining}")
+        self.update = self._update if self.bar is not None else None
+
+    def _update(self, fraction: float) -> None:
+        self.bar.update(int(round(1000 * fraction)) - self.bar.n)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        if self.bar is not None:
+            self.bar.close()
+        return False
 
 
 def _warn(msg: str) -> None:
@@ -127,7 +152,8 @@ def run(args) -> int:
             kw["noise"] = noise
             kw["auto_noise"] = False
         cfg = EstimatorConfig(**kw)
-        sol = estimate(logs, init, cfg)
+        with _FilterProgress(not getattr(args, "no_progress", False) and sys.stderr.isatty()) as bar:
+            sol = estimate(logs, init, cfg, progress=bar.update)
         table = sol.table
         info["mode"] = f"aided {args.filter}{' + smoother' if args.smooth else ''}"
         info["notes"] = [str(n) for n in getattr(sol, "notes", [])]

@@ -63,27 +63,34 @@ def update_ekf(w, out, ep, m, lp, nc, sums):
 
 
 @jit
-def run_loop(imu, init, lp, data, par, use, w, out):
-    """Run the closed-loop filter over IMU samples lp.k0 .. N-1; returns the number of smoother
-    nodes. imu: stages.ImuInput; init: stages.InitState; lp: stages.LoopPar; data / par: the
-    observations' per-epoch data and parameter records (registry order); use: int64 per
-    observation (1 = on); w: stages.Work; out: stages.LoopOut (filled)."""
+def run_loop(imu, init, lp, data, par, use, w, out, state):
+    """Run the closed-loop filter over IMU samples lp.k0 .. N-1, in pieces: this call runs the
+    samples state[0] .. lp.k_stop - 1 (state = int64 [next sample, epoch, smoother nodes]; all
+    zero = the start of a run) and leaves the state for the next call, so that a caller can report
+    progress; the answer does not depend on the pieces. Returns the number of smoother nodes.
+    imu: stages.ImuInput; init: stages.InitState; lp: stages.LoopPar; data / par: the observations'
+    per-epoch data and parameter records (registry order); use: int64 per observation (1 = on);
+    w: stages.Work; out: stages.LoopOut (filled)."""
     n_ep = out.nav.shape[0]
     nx = w.x.shape[0]
-    loop_start(w, init, out, lp, imu)
-    if SMOOTH:  # noqa: F821 (generated)
-        out.node_epoch[0] = 0
-        smoother_reset(w)
-    # np.int64(0), not 0: numba would compile the stages they reach once more for the literal 0
-    ep = np.int64(0)
-    n_nodes = np.int64(0)
-    clear_epoch_outputs(out, ep)
-    for kk in range(lp.k0 + 1, imu.time_s.shape[0]):
+    n_imu = imu.time_s.shape[0]
+    if state[0] == 0:
+        loop_start(w, init, out, lp, imu)
+        if SMOOTH:  # noqa: F821 (generated)
+            out.node_epoch[0] = 0
+            smoother_reset(w)
+        clear_epoch_outputs(out, state[1])
+        state[0] = lp.k0 + 1
+    ep = state[1]
+    n_nodes = state[2]
+    k_stop = min(lp.k_stop, n_imu)
+    for kk in range(state[0], k_stop):
         dt = imu_sample(w, imu, kk, lp.w_sign)
         if (kk - lp.k0) % lp.dec != 0:
             continue
         ep += 1
         if ep >= n_ep:
+            k_stop = n_imu          # the last epoch is done: the run is over
             break
         epoch_model(w, lp, imu, ep)
         _predict(w, lp)  # noqa: F821 (generated)
@@ -107,7 +114,11 @@ def run_loop(imu, init, lp, data, par, use, w, out):
         feedback(w)
         store(w, out, ep)
         epoch_reset(w, dt)
-    for i in range(nx):
-        for k in range(nx):
-            out.P_last[i, k] = w.P[i, k]
+    state[0] = k_stop
+    state[1] = ep
+    state[2] = n_nodes
+    if k_stop >= n_imu:
+        for i in range(nx):
+            for k in range(nx):
+                out.P_last[i, k] = w.P[i, k]
     return n_nodes

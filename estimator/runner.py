@@ -149,12 +149,14 @@ def slice_observations(obs: dict, j0: int, j1: int) -> dict:
 
 
 # ----------------------------------------------------------------------------- kernel call
-def loop_parameters(cfg: EstimatorConfig, nx: int, k0: int, dec: int, w_sign: float, node_every: int):
-    """The loop's named parameter record (stages.LoopPar) from the configuration."""
+def loop_parameters(cfg: EstimatorConfig, nx: int, k0: int, dec: int, w_sign: float, node_every: int,
+                    k_stop: int = 2 ** 62):
+    """The loop's named parameter record (stages.LoopPar) from the configuration (k_stop: the first
+    IMU sample the call does not run; default: run to the end)."""
     from .stages import LoopPar
     nm = cfg.noise
     sqrt_c, wm0, wc0, wi = ukf_weights(nx + 6, cfg.ukf_alpha, cfg.ukf_beta, cfg.ukf_kappa)
-    return LoopPar(int(k0), int(dec), float(w_sign), int(node_every), 2 if cfg.heading_consider else 0,
+    return LoopPar(int(k0), int(k_stop), int(dec), float(w_sign), int(node_every), 2 if cfg.heading_consider else 0,
                    cfg.gate_max_reject_s, cfg.gate_readmit_inflation,
                    nm.gyro_arw_radps_rthz, nm.accel_vrw_mps2_rthz, nm.bias_psd("gyro"), nm.bias_psd("accel"),
                    nm.gyro_bias_tau_s, nm.accel_bias_tau_s, nm.odo_scale_rw_rts ** 2,
@@ -162,10 +164,11 @@ def loop_parameters(cfg: EstimatorConfig, nx: int, k0: int, dec: int, w_sign: fl
 
 
 def run_filter(imu, init, obs: dict, cfg: EstimatorConfig, k0: int, dec: int, w_sign: float = 1.0,
-               smooth: bool = True) -> dict:
+               smooth: bool = True, progress=None) -> dict:
     """Run the compiled closed loop (estimator.kernels) over ``imu`` (stages.ImuInput) from ``init``
     (stages.InitState); returns the raw per-epoch arrays, the final covariance ``P_end`` and, when
-    smoothing, the smoothed corrections."""
+    smoothing, the smoothed corrections. ``progress(fraction)``, if given, is called as the loop
+    runs (it then runs in about 100 pieces; the answer is the same)."""
     from . import kernels
     from .stages import ImuInput, InitState, make_out, make_work
     # writable contiguous float64 copies: one compiled signature whatever the caller passes
@@ -186,7 +189,17 @@ def run_filter(imu, init, obs: dict, cfg: EstimatorConfig, k0: int, dec: int, w_
     par = obs_registry.params_all(lay, cfg, obs["ctx"])
     mod = kernels.kernel(lay, cfg.filter, smooth)
     t0 = kernels.announce_compile(mod, cfg.filter)
-    n_nodes = mod.run_loop(imu, init, lp, obs["data"], par, lay.use_flags(cfg), w, out)
+    state = np.zeros(3, np.int64)
+    n_imu = len(imu.time_s)
+    use = lay.use_flags(cfg)
+    if progress is None:
+        n_nodes = mod.run_loop(imu, init, lp, obs["data"], par, use, w, out, state)
+    else:
+        piece = max(100 * dec, (n_imu - k0) // 100)
+        while state[0] < n_imu:
+            k_stop = min(n_imu, (int(state[0]) or k0 + 1) + piece)
+            n_nodes = mod.run_loop(imu, init, lp._replace(k_stop=k_stop), obs["data"], par, use, w, out, state)
+            progress(min(1.0, (int(state[0]) - k0) / max(1, n_imu - k0)))
     kernels.compiled(mod)
     if t0 is not None:
         import sys
@@ -282,8 +295,9 @@ def _innovations(t_ep, nrm, flag, lay):
 
 # ----------------------------------------------------------------------------- public
 def estimate(logs, init, config: EstimatorConfig | None = None, *, unaided: bool = True,
-             observations=None) -> Solution:
+             observations=None, progress=None) -> Solution:
     """Run the estimator on ``logs`` from ``init`` (InitResult or NavState at an IMU sample time).
+    ``progress(fraction)``: called as the forward filter runs (see ``run_filter``).
 
     ``observations``: the observation set (default: ``estimator.observations.registry()``)."""
     cfg = config or EstimatorConfig()
@@ -323,7 +337,7 @@ def estimate(logs, init, config: EstimatorConfig | None = None, *, unaided: bool
         notes.append(f"IMU saturated in {n_clip} filter epochs (datasheet range): their increments are "
                      "distrusted (process noise added)")
     imu = ImuInput(t, dth, dvl, q_extra)
-    fw = run_filter(imu, init0, obs, cfg, k0, dec, 1.0, cfg.smooth)
+    fw = run_filter(imu, init0, obs, cfg, k0, dec, 1.0, cfg.smooth, progress=progress)
     osc = cfg.estimate_odo_scale
     ftab = solution_table(fw["t_ep"], fw["nav"], fw["bias"], fw["dP"], osc)
     states = {"time_s": fw["t_ep"], "names": STATE_NAMES[:P0.shape[0]], "dx": fw["dx"], "sigma": fw["dP"]}

@@ -67,7 +67,7 @@ N_NOISE = 6          # white process-noise inputs (gyro, accelerometer) of the e
 ImuInput = namedtuple("ImuInput", "time_s dtheta_b dvel_b q_extra", defaults=(None,))
 InitState = namedtuple("InitState", "q_nb v_n llh bias P")      # bias = [b_g (3), b_a (3), k_odo]
 LoopPar = namedtuple("LoopPar", [
-    "k0", "dec", "w_sign", "node_every", "n_consider",          # int, int, float, int, int
+    "k0", "k_stop", "dec", "w_sign", "node_every", "n_consider",  # int, int, int, float, int, int
     "gate_max_reject_s", "gate_readmit_inflation",              # re-admission of gated observations
     "gyro_arw", "accel_vrw", "psd_bg", "psd_ba", "tau_g", "tau_a", "psd_k", "gyro_turn_k",
     "sqrt_c", "wm0", "wc0", "wi"])                               # UKF weights (ukf.ukf_weights)

@@ -60,3 +60,23 @@ def test_compiled_loop_equals_the_interpreted_reference(tmp_path):
         worst[k] = rel
         assert rel < 1e-9, (k, rel)
     print("max relative difference compiled vs interpreted:", max(worst.values()))
+
+
+def test_loop_in_pieces_equals_one_piece():
+    """With a progress callback the filter runs in about 100 pieces (run_loop resumes from its state
+    record): the answer is bit-identical to one piece, for UKF and EKF with the smoother, and the
+    reported fractions rise to 1."""
+    sys.path.insert(0, str(HERE))
+    from test_filters_common import matched_config, synth_logs
+    from estimator.runner import estimate
+
+    logs, init, truth, _ = synth_logs(31)
+    for filt in ("ukf", "ekf"):
+        cfg = matched_config(filter=filt, smooth=True)
+        one = estimate(logs, init, cfg, unaided=False)
+        seen = []
+        many = estimate(logs, init, cfg, unaided=False, progress=seen.append)
+        assert len(seen) >= 50 and seen[-1] == 1.0 and all(b >= a for a, b in zip(seen, seen[1:]))
+        for c in ("lat_rad", "lon_rad", "height_m", "vel_e_mps", "sigma_e_m", "heading_rad"):
+            assert np.array_equal(one.table[c], many.table[c]), (filt, c)
+            assert np.array_equal(one.filter_table[c], many.filter_table[c]), (filt, c)
