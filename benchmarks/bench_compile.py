@@ -9,7 +9,9 @@ runs ``python -m scenarios.cli estimate LOGS --out DIR`` in fresh processes:
   compiled;
 - ``warm``: the same command again with that cache filled.
 
-``compile ~= cold - warm`` (the rest of a run is the same work). Each source tree given with
+``compile ~= cold - warm`` (the rest of a run is the same work). A tree that has
+``estimator/precompile.py`` (a second compiling process on first use) is also measured with
+``PIGTWIN_PRECOMPILE=0`` (label ``-1proc``: one process, as on a one-CPU or busy machine). Each source tree given with
 ``--tree LABEL=PATH`` is measured in the same run (cold, warm in turn per tree, repeated), so a
 pre-change commit checked out in a worktree can be compared with the working tree:
 
@@ -67,10 +69,10 @@ def cpu_model() -> str:
     return platform.processor()
 
 
-def run_once(tree: Path, logs: Path, cache: Path, out: Path, filt: str) -> float:
+def run_once(tree: Path, logs: Path, cache: Path, out: Path, filt: str, precompile: bool = True) -> float:
     # an empty numba cache and an empty pigtwin kernel cache: a fresh install
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache / "numba"), PIGTWIN_CACHE=str(cache / "pigtwin"),
-               PYTHONPATH=str(tree), NUMBA_NUM_THREADS="1")
+               PYTHONPATH=str(tree), NUMBA_NUM_THREADS="1", PIGTWIN_PRECOMPILE="1" if precompile else "0")
     cmd = [sys.executable, "-m", "scenarios.cli", "estimate", str(logs), "--out", str(out), "--filter", filt]
     t0 = time.perf_counter()
     r = subprocess.run(cmd, cwd=tree, env=env, capture_output=True, text=True)
@@ -99,18 +101,26 @@ def main(argv=None) -> int:
         n = write_log_folder(work / "logs", a.hours)
         print(f"log: {n} IMU samples ({n / 200 / 3600:.2f} h), filter {a.filter}; cpu {cpu_model()}, "
               f"load {os.getloadavg()[0]:.2f}")
-        res = {label: {"cold_s": [], "warm_s": []} for label in trees}
+        # a tree with estimator/precompile.py is measured twice: as shipped (second compiling process on
+        # first use) and with PIGTWIN_PRECOMPILE=0 (one process, as on a one-CPU or busy machine)
+        runs = {}
+        for label, tree in trees.items():
+            runs[label] = (tree, True)
+            if (tree / "estimator" / "precompile.py").exists():
+                runs[f"{label}-1proc"] = (tree, False)
+        res = {label: {"cold_s": [], "warm_s": []} for label in runs}
         for rep in range(a.repeats):
-            for label, tree in trees.items():
+            for label, (tree, pre) in runs.items():
                 cache = work / f"cache_{label}_{rep}"
                 cache.mkdir()
-                res[label]["cold_s"].append(run_once(tree, work / "logs", cache, work / f"out_{label}", a.filter))
-                res[label]["warm_s"].append(run_once(tree, work / "logs", cache, work / f"out_{label}", a.filter))
+                res[label]["cold_s"].append(run_once(tree, work / "logs", cache, work / f"out_{label}", a.filter, pre))
+                time.sleep(20 if pre else 0)   # let a second compiling process finish before the warm run
+                res[label]["warm_s"].append(run_once(tree, work / "logs", cache, work / f"out_{label}", a.filter, pre))
                 shutil.rmtree(cache, ignore_errors=True)
-        print(f"{'tree':<10}{'cold [s]':>10}{'warm [s]':>10}{'compile [s]':>13}")
+        print(f"{'tree':<14}{'cold [s]':>10}{'warm [s]':>10}{'compile [s]':>13}")
         for label, r in res.items():
             r["compile_s"] = min(c - w for c, w in zip(r["cold_s"], r["warm_s"]))
-            print(f"{label:<10}{min(r['cold_s']):>10.1f}{min(r['warm_s']):>10.1f}{r['compile_s']:>13.1f}")
+            print(f"{label:<14}{min(r['cold_s']):>10.1f}{min(r['warm_s']):>10.1f}{r['compile_s']:>13.1f}")
         out = {"imu_samples": n, "filter": a.filter, "trees": {k: str(v) for k, v in trees.items()},
                "results": res, "cpu": cpu_model(), "cores": os.cpu_count(), "load_average_end": os.getloadavg(),
                "target_compile_s": 30.0}

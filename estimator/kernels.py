@@ -39,9 +39,9 @@ _LOADED: dict = {}
 _LOCK = threading.Lock()          # one generation / import per kernel, also with threaded workers (dask)
 _DEPENDS = ("stages.py", "ukf.py", "ekf.py", "errormodel.py", "filter_linalg.py", "mechanization.py",
             "loop_template.py", "kernels.py")
-# first-use compile time of a whole `pigtwin estimate` (UKF), benchmarks/bench_compile.py on an idle 2-core
-# machine (AMD EPYC, 2026-12-16): 52 s; the EKF path was not measured separately
-EXPECTED_COMPILE_S = {"ukf": 50, "ekf": 50}
+# first-use compile time of a whole `pigtwin estimate` (UKF, 1 h log), benchmarks/bench_compile.py on an idle
+# 2-core machine (AMD EPYC, 2026-12-16): 24 s with estimator.precompile's second process, 40 s in one process
+EXPECTED_COMPILE_S = {"ukf": 25, "ekf": 25}
 
 
 def kernel_dir() -> Path:
@@ -191,7 +191,7 @@ def announce_compile(mod, filt: str, stream=None) -> float | None:
         return None
     stream = stream or sys.stderr
     print(f"pigtwin: compiling the {filt.upper()} filter kernels (first use on this machine, about "
-          f"{EXPECTED_COMPILE_S[filt]} s on 2 cores; cached for later runs)", file=stream, flush=True)
+          f"{EXPECTED_COMPILE_S[filt]} s on an idle 2-core machine; cached for later runs)", file=stream, flush=True)
     return time.perf_counter()
 
 

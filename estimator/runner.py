@@ -170,7 +170,7 @@ def run_filter(imu, init, obs: dict, cfg: EstimatorConfig, k0: int, dec: int, w_
     smoothing, the smoothed corrections. ``progress(fraction)``, if given, is called as the loop
     runs (it then runs in about 100 pieces; the answer is the same)."""
     from . import kernels
-    from .stages import ImuInput, InitState, make_out, make_work
+    from .stages import ImuInput, InitState, make_out, make_work, record_types
     # writable contiguous float64 copies: one compiled signature whatever the caller passes
     init = InitState(*(np.array(a, dtype=np.float64, order="C") for a in init))
     lay = obs["layout"]
@@ -181,10 +181,6 @@ def run_filter(imu, init, obs: dict, cfg: EstimatorConfig, k0: int, dec: int, w_
     n_ep = len(obs["t_ep"])
     node_every = max(1, int(round(cfg.smoother_node_interval_s * cfg.update_rate_hz))) if smooth else 0
     ns = (n_ep // max(node_every, 1)) + 2 if smooth else 1
-    out = make_out(n_ep, nx, lay.n_slots, ns)
-    w = make_work(nx, lay.n_slots, len(lay.observations), lay.n_aux, lay.n_mem, CONSIDER_STATES)
-    w.slot_obs[:] = [i for i, o in enumerate(lay.observations) for _ in o.slots]
-    w.readmit[:] = [1 if o.readmit else 0 for o in lay.observations]
     lp = loop_parameters(cfg, nx, k0, dec, w_sign, node_every)
     par = obs_registry.params_all(lay, cfg, obs["ctx"])
     mod = kernels.kernel(lay, cfg.filter, smooth)
@@ -192,6 +188,17 @@ def run_filter(imu, init, obs: dict, cfg: EstimatorConfig, k0: int, dec: int, w_
     state = np.zeros(3, np.int64)
     n_imu = len(imu.time_s)
     use = lay.use_flags(cfg)
+    if t0 is not None:
+        # first use: compile the loop by signature before allocating the records (their constructors
+        # may meanwhile be compiled by estimator.precompile's second process)
+        import numba
+        W, O = record_types()
+        mod.run_loop.compile((numba.typeof(imu), numba.typeof(init), numba.typeof(lp), numba.typeof(obs["data"]),
+                              numba.typeof(par), numba.typeof(use), W, O, numba.typeof(state)))
+    out = make_out(n_ep, nx, lay.n_slots, ns)
+    w = make_work(nx, lay.n_slots, len(lay.observations), lay.n_aux, lay.n_mem, CONSIDER_STATES)
+    w.slot_obs[:] = [i for i, o in enumerate(lay.observations) for _ in o.slots]
+    w.readmit[:] = [1 if o.readmit else 0 for o in lay.observations]
     if progress is None:
         n_nodes = mod.run_loop(imu, init, lp, obs["data"], par, use, w, out, state)
     else:
@@ -294,6 +301,11 @@ def _innovations(t_ep, nrm, flag, lay):
 
 
 # ----------------------------------------------------------------------------- public
+def numba_disabled() -> bool:
+    import numba
+    return bool(numba.config.DISABLE_JIT)
+
+
 def estimate(logs, init, config: EstimatorConfig | None = None, *, unaided: bool = True,
              observations=None, progress=None) -> Solution:
     """Run the estimator on ``logs`` from ``init`` (InitResult or NavState at an IMU sample time).
@@ -312,14 +324,10 @@ def estimate(logs, init, config: EstimatorConfig | None = None, *, unaided: bool
     n_ep = (len(t) - 1 - k0) // dec + 1
     if n_ep < 3:
         raise InputError("too few IMU samples after the initial state", field="time_s")
-    un = None
-    if unaided:
-        # pure mechanization from the same initial state, kept at the epoch rate (memory)
-        from .mechanization import integrate
-        full = integrate(t[k0:], dth[k0:], dvl[k0:], state, gb, ab)
-        sel = slice(0, (n_ep - 1) * dec + 1, dec)
-        un = {k: np.array(v[sel]) for k, v in full.items()}
-        del full
+    if not numba_disabled():
+        from . import kernels, precompile
+        precompile.start(kernels.kernel(obs_registry.layout(observations), cfg.filter, cfg.smooth), cfg.filter,
+                         cfg.smooth)
     lever = cfg.odo_lever_arm_m
     if lever is None:
         meta = _get(logs, "meta") or {}
@@ -338,6 +346,14 @@ def estimate(logs, init, config: EstimatorConfig | None = None, *, unaided: bool
                      "distrusted (process noise added)")
     imu = ImuInput(t, dth, dvl, q_extra)
     fw = run_filter(imu, init0, obs, cfg, k0, dec, 1.0, cfg.smooth, progress=progress)
+    un = None
+    if unaided:
+        # pure mechanization from the same initial state, kept at the epoch rate (memory)
+        from .mechanization import integrate
+        full = integrate(t[k0:], dth[k0:], dvl[k0:], state, gb, ab)
+        sel = slice(0, (n_ep - 1) * dec + 1, dec)
+        un = {k: np.array(v[sel]) for k, v in full.items()}
+        del full
     osc = cfg.estimate_odo_scale
     ftab = solution_table(fw["t_ep"], fw["nav"], fw["bias"], fw["dP"], osc)
     states = {"time_s": fw["t_ep"], "names": STATE_NAMES[:P0.shape[0]], "dx": fw["dx"], "sigma": fw["dP"]}

@@ -183,6 +183,22 @@ def _new_out(a):
     return LoopOut(a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7], a[8], a[9], a[10])
 
 
+_OUT_DTYPES = {"nav": ("f8", 2), "bias": ("f8", 2), "dx": ("f8", 2), "dP": ("f8", 2), "nrm": ("f4", 2),
+               "flag": ("i1", 2), "node_a": ("f8", 2), "node_J": ("f8", 3), "node_W": ("f8", 3),
+               "node_epoch": ("i8", 1), "P_last": ("f8", 2)}
+
+
+def record_types():
+    """The numba types of ``Work`` and ``LoopOut`` (what ``numba.typeof`` gives for the records that
+    ``make_work`` / ``make_out`` allocate), so that the loop can be compiled by signature before any
+    record exists (``runner.run_filter``; ``estimator.precompile``)."""
+    from numba import from_dtype, types
+    wf = [(n, types.Array(types.int64 if shp[-1] == "i" else types.float64, len([d for d in shp if d != "i"]), "C"))
+          for n, shp in _WORK_FIELDS.items()]
+    of = [(n, types.Array(from_dtype(np.dtype(dt)), nd, "C")) for n, (dt, nd) in _OUT_DTYPES.items()]
+    return _WorkType(wf), _OutType(of)
+
+
 def make_work(nx: int, n_slots: int, n_obs: int, n_aux: int, n_mem: int, consider=(2, 11)) -> Work:
     """Allocate the work record (every array zero; ``cons`` = the consider-state indices)."""
     naug = nx + N_NOISE
