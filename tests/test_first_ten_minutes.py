@@ -80,31 +80,55 @@ def test_estimate_into_run_estimate_is_scored_under_its_name(tmp_path):
     assert solutions_in(run) == {"smoother": run / "solution.parquet"}
 
 
-def test_montecarlo_summary_heading_in_words_and_final_folder_name(tmp_path):
+def test_montecarlo_summary_heading_in_words_and_final_folder_name(tmp_path, monkeypatch):
+    from types import SimpleNamespace
+
     from scenarios import montecarlo as mc
+    from scenarios import simulate_cli
 
     h = mc.summary_heading({"scenario": "short-v1", "scenario_sha256": "ab" * 32}, "noise", 3, 5)
     assert h == "Monte-Carlo study of scenario short-v1: 5 runs, vary noise, seed 3"
     assert "{" not in h and "sha256" not in h
-    src = Path(mc.__file__).read_text()
-    assert "log_final" in src and "replace(str(tmp), str(base))" in src
+
+    def fake_simulate(sc, out, progress=False, log=print):     # logs its output folder, as the real one does
+        out.mkdir(parents=True)
+        (out / "truth.parquet").write_bytes(b"x")
+        log(f"pigtwin simulate: wrote {out}")
+        return {"status": "ok"}
+    monkeypatch.setattr(simulate_cli, "simulate_scenario", fake_simulate)
+    lines = []
+    mc._prepare_base(tmp_path, SimpleNamespace(id="t", seed=1), lines.append)
+    assert any(str(tmp_path / "base") in ln for ln in lines), lines
+    assert not any(".tmp" in ln for ln in lines), lines
+    assert (tmp_path / "base" / "truth.parquet").exists()
 
 
-def test_montecarlo_histogram_counts_are_integers(tmp_path):
+def test_montecarlo_histogram_counts_are_integers(tmp_path, monkeypatch):
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.ticker import MaxNLocator
+    from matplotlib.figure import Figure
 
-    fig, ax = plt.subplots()
-    ax.hist([1.0, 1.1, 2.0], bins=5)
-    ax.yaxis.set_major_locator(MaxNLocator(integer=True))
-    fig.canvas.draw()
-    ticks = ax.get_yticks()
-    assert np.allclose(ticks, np.round(ticks))
-    plt.close(fig)
-    assert "MaxNLocator(integer=True)" in Path(ROOT / "scenarios" / "montecarlo.py").read_text()
+    from scenarios import montecarlo as mc
+    figs = []
+    real = Figure.savefig
+
+    def keep(self, *a, **k):
+        figs.append(self)
+        self.canvas.draw()
+        return real(self, *a, **k)
+    monkeypatch.setattr(Figure, "savefig", keep)
+    d = np.linspace(0, 100, 5)
+    evd = {"distance_m": d, **{f"filter_{q}_m": d * 0.01 for q in ("p95", "p50", "rms", "sigma_rms")}}
+    rng = np.random.default_rng(1)
+    radial = {"filter": (rng.normal(0, 1, 7), rng.normal(0, 1, 7))}
+    stats = {"n_ok": 7, "filter": {"endpoint_cep50_m": 1.0, "endpoint_cep95_m": 2.0}}
+    mc.plot_study(tmp_path, evd, radial, stats, ["filter"])
+    hist_axes = [ax for f in figs for ax in f.axes if "end-point error" in ax.get_title()]
+    assert hist_axes
+    for ax in hist_axes:
+        ticks = ax.get_yticks()
+        assert len(ticks) >= 2 and np.allclose(ticks, np.round(ticks)), ticks
 
 
 def _line_table(n=50, heading0=-1e-15):
