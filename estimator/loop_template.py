@@ -14,13 +14,9 @@ rows (re-admitted with inflated variance after a long rejection) -> update (UKF:
 sigma points; EKF: Jacobian rows, sequential scalars) -> per-observation bookkeeping -> smoother node -> closed-loop feedback into the navigator and
 biases -> store -> reset of the error state.
 """
-import numba
-import numpy as np
-
-from estimator.filter_linalg import chol_lower
-from estimator.filter_linalg import symmetrize
+from estimator.filter_linalg import chol_lower, symmetrize
 from estimator.stages import (clear_epoch_outputs, ekf_start, ekf_update_row, epoch_model, epoch_reset, feedback,
-                              imu_sample, loop_start, mark_readmitted, predict_ekf, predict_ukf, readmit_rows,
+                              imu_sample, loop_start, mark_readmitted, predict_ekf, predict_ukf, readmit_rows,  # noqa: F401 (predict_*: bound by the generated last line)
                               rejection_timers, smoother_close_node, smoother_open_node, smoother_propagate,
                               smoother_reset, smoother_sums_ekf, smoother_sums_ukf, store, ukf_finish, ukf_update)
 from navcore.jit import jit

@@ -30,7 +30,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import numba
 
 from navcore import geodesy as _geo
 from navcore import rotations as _rot

@@ -413,8 +413,6 @@ def smoother_propagate(w):
 def smoother_open_node(w, out, n):
     """At a node (before its update): J = C Pm^-1, a' = a (J dx added after the update), W."""
     out_node_J = out.node_J
-    out_node_W = out.node_W
-    out_node_a = out.node_a
     w_Cs = w.Cs
     w_D_acc = w.D_acc
     w_L = w.L
@@ -728,7 +726,6 @@ def ukf_gain(w, m, ms):
 @jit
 def ukf_finish(w, out, ep, m):
     """Flags and normalised innovations of the epoch; x, P <- the update."""
-    out_flag = out.flag
     out_nrm = out.nrm
     w_P = w.P
     w_Pm = w.Pm
@@ -821,9 +818,6 @@ def epoch_reset(w, dt):
 
 @jit
 def store(w, out, ep):
-    out_bias = out.bias
-    out_dP = out.dP
-    out_dx = out.dx
     out_nav = out.nav
     w_P = w.P
     w_b_a = w.b_a
@@ -849,7 +843,6 @@ def store(w, out, ep):
 @jit
 def loop_start(w, init, out, lp, imu):
     """Navigator and covariance from the initial state; epoch 0 stored."""
-    out_node_epoch = out.node_epoch
     w_P = w.P
     w_b_a = w.b_a
     w_b_g = w.b_g
@@ -902,7 +895,6 @@ def readmit_rows(w, m, lp):
 def mark_readmitted(w, out, ep, m):
     """Flag 3 (used after a re-admission) for the epoch's re-admitted rows that were used, so the
     health report can say that a gate was forced open (after every bookkeeping that reads flag 1)."""
-    out_flag = out.flag
     w_row_readmit = w.row_readmit
     w_row_slot = w.row_slot
     for a in range(m):
