@@ -150,9 +150,12 @@ def main(argv=None) -> int:
     short = SimpleNamespace(imu={k: v[:4000] for k, v in logs.imu.items()},
                             odometer={k: v[:2000] for k, v in logs.odometer.items()},
                             pendulum={k: v[:2000] for k, v in logs.pendulum.items()}, markers=None, meta={})
+    # every timed configuration once: the kernel is generated per filter and smoothing, so a
+    # configuration not warmed up would time its first load from the numba cache
     t0 = time.perf_counter()
     for f in ("ukf", "ekf"):
-        estimate(short, init, EstimatorConfig(filter=f, smooth=True))
+        for sm in (True, False):
+            estimate(short, init, EstimatorConfig(filter=f, smooth=sm, use_zupt=False), unaided=sm)
     compile_s = time.perf_counter() - t0
 
     # repeats interleaved round-robin over the configurations (the machine's load drifts over
