@@ -41,10 +41,13 @@ The rule (``noise_model`` / ``initial_sigmas``), stated once:
   The heading gets none: nothing but a surveyed fix observes it, and white noise cannot stand for
   the constant that the smoother between two fixes relies on;
 - clipping: the gyro and accelerometer ranges (``range_deg_s``, ``range_g``) mark saturated
-  samples (``clipping_mask``), whose rotation / velocity increments the filter then does not trust:
-  each saturated sample adds (range dt)^2 times the length of its saturated run so far (a run of
-  N samples: a coherent error of order N range dt) to the attitude / velocity process noise
-  (``clipping_variance``).
+  samples (``clipping_mask``, per axis), whose rotation / velocity increments the filter then does
+  not trust: each saturated sample of an axis adds (range dt)^2 times the length of its saturated
+  run so far (a run of N samples: a coherent error of order N range dt) to the attitude / velocity
+  process noise *about / along that body axis* (``clipping_variance``; the filter rotates it into
+  the nav frame). A saturated z gyro in a horizontal elbow loses rotation about the pipe's bend
+  axis, i.e. heading, not tilt: spread over all three axes it once let a pendulum "correct" the
+  tilt by 48 degrees inside a 1.5D elbow (issue 13).
 
 None of these values is chosen by looking at a scored run.
 """
@@ -151,18 +154,20 @@ def initial_sigmas(ds: Datasheet, static_s: float, zero_offsets_removed: bool,
                                accel_bias_mps2=sa)
 
 
-def clipping_mask(imu: dict, ds: Datasheet, fraction: float = 0.98) -> tuple[np.ndarray, np.ndarray]:
-    """(gyro_clipped, accel_clipped) per IMU sample: any axis at >= ``fraction`` of the range."""
+def clipping_mask(imu: dict, ds: Datasheet, fraction: float = 0.98, per_axis: bool = False):
+    """(gyro_clipped, accel_clipped) per IMU sample: any axis at >= ``fraction`` of the range
+    (``per_axis``: (n, 3) masks, one column per body axis)."""
     g_lim = ds.gyro["range_deg_s"] * _DEG * fraction
     a_lim = ds.accel["range_g"] * _G0 * fraction
-    gc = np.zeros(len(imu["time_s"]), bool)
-    ac = np.zeros(len(imu["time_s"]), bool)
-    for ax in "xyz":
+    n = len(imu["time_s"])
+    gc = np.zeros((n, 3), bool)
+    ac = np.zeros((n, 3), bool)
+    for i, ax in enumerate("xyz"):
         if math.isfinite(g_lim):
-            gc |= np.abs(np.asarray(imu[f"gyro_{ax}_radps"], float)) >= g_lim
+            gc[:, i] = np.abs(np.asarray(imu[f"gyro_{ax}_radps"], float)) >= g_lim
         if math.isfinite(a_lim):
-            ac |= np.abs(np.asarray(imu[f"accel_{ax}_mps2"], float)) >= a_lim
-    return gc, ac
+            ac[:, i] = np.abs(np.asarray(imu[f"accel_{ax}_mps2"], float)) >= a_lim
+    return (gc, ac) if per_axis else (gc.any(axis=1), ac.any(axis=1))
 
 
 def _run_lengths(mask: np.ndarray) -> np.ndarray:
@@ -178,24 +183,26 @@ def _run_lengths(mask: np.ndarray) -> np.ndarray:
 
 
 def clipping_variance(imu: dict, ds: Datasheet, k0: int, dec: int, n_ep: int) -> np.ndarray:
-    """(n_ep, 2) extra process-noise variance [attitude rad^2, velocity (m/s)^2] of each epoch from
-    its saturated samples (the interval ending at the epoch): sum over them of (range dt)^2 times
-    their position in the saturated run."""
+    """(n_ep, 6) extra process-noise variance of each epoch from its saturated samples (the
+    interval ending at the epoch), per body axis: [attitude about x, y, z rad^2, velocity along x,
+    y, z (m/s)^2]; for each axis the sum over its saturated samples of (range dt)^2 times their
+    position in the axis' saturated run."""
     t = np.asarray(imu["time_s"], float)
-    gc, ac = clipping_mask(imu, ds)
-    out = np.zeros((n_ep, 2))
+    gc, ac = clipping_mask(imu, ds, per_axis=True)
+    out = np.zeros((n_ep, 6))
     if not (gc.any() or ac.any()):
         return out
     dt = np.diff(t, prepend=t[0])
     g_lim = ds.gyro["range_deg_s"] * _DEG
     a_lim = ds.accel["range_g"] * _G0
-    per = np.zeros((len(t), 2))
-    if gc.any() and math.isfinite(g_lim):
-        per[:, 0] = (g_lim * dt) ** 2 * _run_lengths(gc)
-    if ac.any() and math.isfinite(a_lim):
-        per[:, 1] = (a_lim * dt) ** 2 * _run_lengths(ac)
+    per = np.zeros((len(t), 6))
+    for i in range(3):
+        if gc[:, i].any() and math.isfinite(g_lim):
+            per[:, i] = (g_lim * dt) ** 2 * _run_lengths(gc[:, i])
+        if ac[:, i].any() and math.isfinite(a_lim):
+            per[:, 3 + i] = (a_lim * dt) ** 2 * _run_lengths(ac[:, i])
     # epoch j (> 0) covers samples k0 + (j-1) dec + 1 .. k0 + j dec
-    c = np.vstack([np.zeros((1, 2)), np.cumsum(per, axis=0)])
+    c = np.vstack([np.zeros((1, 6)), np.cumsum(per, axis=0)])
     ends = k0 + dec * np.arange(n_ep)
     ends = np.minimum(ends, len(t) - 1)
     tot = c[ends + 1]

@@ -31,8 +31,8 @@ __all__ = ["Solution", "estimate", "prepare_observations", "slice_observations",
 
 
 def extra_process_noise(logs, k0: int, dec: int, n_ep: int):
-    """(n_ep, 2) extra process noise of the epochs with saturated IMU samples (the log's datasheet
-    range; estimator.datasheet.clipping_variance), or None without a datasheet."""
+    """(n_ep, 6) extra process noise of the epochs with saturated IMU samples, per body axis (the
+    log's datasheet range; estimator.datasheet.clipping_variance), or None without a datasheet."""
     from .datasheet import clipping_variance, datasheet_from_meta
     ds = datasheet_from_meta(_get(logs, "meta") or {})
     return None if ds is None else clipping_variance(_get(logs, "imu"), ds, k0, dec, n_ep)
@@ -175,7 +175,7 @@ def run_filter(imu, init, obs: dict, cfg: EstimatorConfig, k0: int, dec: int, w_
     init = InitState(*(np.array(a, dtype=np.float64, order="C") for a in init))
     lay = obs["layout"]
     n_ep = len(obs["t_ep"])
-    q_extra = np.zeros((n_ep, 2)) if imu.q_extra is None else imu.q_extra
+    q_extra = np.zeros((n_ep, 6)) if imu.q_extra is None else imu.q_extra
     imu = ImuInput(*(np.ascontiguousarray(a, dtype=np.float64) for a in (*imu[:3], q_extra)))
     nx = init.P.shape[0]
     n_ep = len(obs["t_ep"])

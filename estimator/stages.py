@@ -62,7 +62,8 @@ from navcore.jit import jit
 N_NOISE = 6          # white process-noise inputs (gyro, accelerometer) of the error model
 
 # --------------------------------------------------------------------------- named records
-# q_extra (n_ep, 2): extra process-noise variance of each epoch [attitude rad^2, velocity (m/s)^2], e.g. from
+# q_extra (n_ep, 6): extra process-noise variance of each epoch per BODY axis [attitude about x, y, z rad^2,
+# velocity along x, y, z (m/s)^2], rotated into the nav frame by epoch_model (C diag(q) C^T), e.g. from
 # saturated samples (estimator.datasheet.clipping_variance); None = zeros
 ImuInput = namedtuple("ImuInput", "time_s dtheta_b dvel_b q_extra", defaults=(None,))
 InitState = namedtuple("InitState", "q_nb v_n llh bias P")      # bias = [b_g (3), b_a (3), k_odo]
@@ -344,17 +345,24 @@ def epoch_model(w, lp, imu, ep):
     if nx > 15:
         w_Qadd[15, 15] = lp.psd_k * dt_ep
     th = w_sum_dtheta_b
-    q_att = imu.q_extra[ep, 0]
     turned = math.sqrt(th[0] * th[0] + th[1] * th[1] + th[2] * th[2])
     # a turn is a mean rate above five times the gyro's white noise over the epoch (and 0.5 deg/s):
     # noise and vibration must not add up to "turning"
     q_tilt = lp.gyro_turn_k * turned if turned > max(5.0 * lp.gyro_arw * math.sqrt(dt_ep),
                                                       0.0087 * dt_ep) else 0.0
-    q_vel = imu.q_extra[ep, 1]
-    if q_att != 0.0 or q_vel != 0.0 or q_tilt != 0.0:
-        for i in range(3):
-            w_Qadd[i, i] += q_att + (q_tilt if i < 2 else 0.0)
-            w_Qadd[3 + i, 3 + i] += q_vel
+    if q_tilt != 0.0:
+        w_Qadd[0, 0] += q_tilt
+        w_Qadd[1, 1] += q_tilt
+    # saturated samples: body-axis variances, C diag(q) C^T into the nav-frame attitude / velocity
+    for blk in range(2):
+        q0 = imu.q_extra[ep, 3 * blk]
+        q1 = imu.q_extra[ep, 3 * blk + 1]
+        q2 = imu.q_extra[ep, 3 * blk + 2]
+        if q0 != 0.0 or q1 != 0.0 or q2 != 0.0:
+            o = 3 * blk
+            for i in range(3):
+                for k in range(3):
+                    w_Qadd[o + i, o + k] += C[i, 0] * q0 * C[k, 0] + C[i, 1] * q1 * C[k, 1] + C[i, 2] * q2 * C[k, 2]
 
 
 @jit
@@ -760,10 +768,54 @@ def ekf_start(w):
 
 
 @jit
+def readmit_inflate(w, a, o, nc):
+    """A re-admitted row (rejected for longer than its rule allows): the filter, not the sensor, is
+    taken to be wrong, so its covariance is widened until the row's innovation y is consistent:
+    the variances of the states the row sees (H_i != 0; consider states excepted, which the row
+    cannot correct) grow by the common factor c that makes H P H^T + R = y^2, i.e.
+    c = (y^2 - S) / sum_i H_i^2 P_ii (a diagonal addition: P stays positive definite). Inflating
+    only R (as before) made a confident, wrong filter trust the row even less (issue 13)."""
+    h = w.H[o]
+    P = w.P
+    x = w.x
+    nx = x.shape[0]
+    y = w.row_z[a]
+    for i in range(nx):
+        y -= h[i] * x[i]
+    s = w.row_r[a]
+    for i in range(nx):
+        if h[i] != 0.0:
+            for k in range(nx):
+                s += h[i] * P[i, k] * h[k]
+    if y * y <= s:
+        return
+    d = 0.0
+    for i in range(nx):
+        if h[i] != 0.0 and not _is_consider(w, i, nc):
+            d += h[i] * h[i] * P[i, i]
+    if d <= 0.0:
+        return
+    c = (y * y - s) / d
+    for i in range(nx):
+        if h[i] != 0.0 and not _is_consider(w, i, nc):
+            P[i, i] += c * P[i, i]
+
+
+@jit
+def _is_consider(w, i, nc):
+    for j in range(nc):
+        if w.cons[j] == i:
+            return True
+    return False
+
+
+@jit
 def ekf_update_row(w, out, ep, a, nc):
     """Scalar update of candidate row a (Jacobian row in w.H by slot), gated on its normalised
     innovation, Schmidt consider states held; returns (normalised innovation, S, accepted)."""
     o = w.row_slot[a]
+    if w.row_readmit[a] == 1:
+        readmit_inflate(w, a, o, nc)
     consider_save(w, w.x, w.P, nc)
     q, S, ok = ekf_update_scalar(w.x, w.P, w.H[o], w.row_z[a], w.row_r[a], w.row_lo[a], w.row_hi[a], w.ph,
                                  False)

@@ -75,7 +75,9 @@ def test_the_filter_no_longer_loses_to_dead_reckoning(lat_deg):
     print(f"lat {lat_deg}: dead reckoning h {dr['h']:.2f} v {dr['v']:.2f} m; before h {eb['h']:.1f} v {eb['v']:.1f} m; "
           f"after filter h {ef['h']:.2f} v {ef['v']:.2f} nees {ef['nees']:.2f}, smoother h {es['h']:.2f} "
           f"v {es['v']:.2f} nees {es['nees']:.2f}")
-    assert eb["h"] > 3 * dr["h"] and eb["v"] > 100 * dr["v"]            # how it failed
+    # how it failed: the hand-made noise file still loses to dead reckoning; its vertical channel,
+    # 921 m off before the gates re-admitted with a widened covariance, is now 5 m off (3x DR)
+    assert eb["h"] > 3 * dr["h"] and eb["v"] > 3 * dr["v"]
     for e in (ef, es):
         # vertical: far better than dead reckoning; consistent. Horizontal: the heading is the gyro's in
         # both, and the filter is within 15 % of dead reckoning (measured 1.00 m against 0.91 m; issue 13
