@@ -16,7 +16,9 @@ Rules (``THRESHOLDS``): an observation group with at least ``min_candidates`` ca
 is *suspect* when more than ``suspect_rejected_frac`` of them were rejected by the gate (or used only
 because the gate was forced open after a long rejection: re-admitted, ``readmitted``), or when the
 mean squared normalised innovation of the used ones (1 for a consistent filter) is above
-``suspect_nis`` ; *failed* when more than ``failed_rejected_frac`` were rejected or the mean squared
+``suspect_nis`` ; *failed* when more than ``failed_rejected_frac`` were rejected, or more than
+``suspect_rejected_frac`` with at least one forced re-admission (which widened the filter's
+covariance: the filter was wrong for longer than the gate allows), or the mean squared
 normalised innovation is above ``failed_nis``. The solution fails when any sigma is non-finite or
 not positive (the covariance diagonal of a positive-definite matrix), when the solution has
 non-finite values, or when its speed exceeds ``max_speed_mps`` (no pig runs at 50 m/s).
@@ -77,7 +79,11 @@ def health_report(sol, thresholds: dict | None = None) -> dict:
             continue
         rf = st["rejected_frac"]
         what = "rejected" + (f" or re-admitted ({st['readmitted']} forced)" if st["readmitted"] else "")
-        if rf > th["failed_rejected_frac"]:
+        # a forced re-admission widens the covariance because the filter was wrong for longer than the
+        # gate allows (estimator.stages.readmit_inflate); with rejections above the suspect level the
+        # filter spent a significant part of the run disagreeing with the sensor: the estimate went wrong
+        forced = st["readmitted"] > 0 and rf > th["suspect_rejected_frac"]
+        if rf > th["failed_rejected_frac"] or forced:
             failed.append(f"{name}: {100 * rf:.0f} % of {st['candidates']} updates {what}")
         elif rf > th["suspect_rejected_frac"]:
             suspect.append(f"{name}: {100 * rf:.0f} % of {st['candidates']} updates {what}")

@@ -10,13 +10,13 @@ says in which order the stages run.
 Per IMU sample k0+1 .. N-1: ``imu_sample`` (bias-compensated increments -> mechanization, 200 Hz).
 Every ``dec`` samples (an epoch, 100 Hz by default; epoch 0 = the initial state, no update):
 model (F, G, Phi, Gam) -> prediction -> smoother chunk bookkeeping -> the observations' candidate
-rows (re-admitted with inflated variance after a long rejection) -> update (UKF: predictions at
+rows (re-admitted after a long rejection, the covariance widened to make them consistent) -> update (UKF: predictions at
 sigma points; EKF: Jacobian rows, sequential scalars) -> per-observation bookkeeping -> smoother node -> closed-loop feedback into the navigator and
 biases -> store -> reset of the error state.
 """
 from estimator.filter_linalg import chol_lower, symmetrize
 from estimator.stages import (clear_epoch_outputs, ekf_start, ekf_update_row, epoch_model, epoch_reset, feedback,
-                              imu_sample, loop_start, mark_readmitted, predict_ekf, predict_ukf, readmit_rows,  # noqa: F401 (predict_*: bound by the generated last line)
+                              imu_sample, loop_start, mark_readmitted, predict_ekf, predict_ukf, readmit_inflate, readmit_rows,  # noqa: F401 (predict_*: bound by the generated last line)
                               rejection_timers, smoother_close_node, smoother_open_node, smoother_propagate,
                               smoother_reset, smoother_sums_ekf, smoother_sums_ukf, store, ukf_finish, ukf_update)
 from navcore.jit import jit
@@ -31,6 +31,15 @@ def update_ukf(w, out, ep, m, lp, nc, sums):
     prediction; observations evaluated at each point by the generated ``predict_points``);
     sums: add the accepted rows to the smoother's chunk sums."""
     if m > 0:
+        readmitted = False
+        for a in range(m):
+            if w.row_readmit[a] == 1:
+                readmitted = True
+        if readmitted:            # widen the prediction for the re-admitted rows (their Jacobian rows)
+            jacobian_rows(w)  # noqa: F821 (generated)
+            for a in range(m):
+                if w.row_readmit[a] == 1:
+                    readmit_inflate(w, w.Pm, w.xm, a, w.row_slot[a], nc)
         chol_lower(w.Pm, w.Lm, w.xm.shape[0])
         predict_points(w, m, lp)  # noqa: F821 (generated)
         ms = ukf_update(w, m, lp, nc)

@@ -767,17 +767,23 @@ def ekf_start(w):
             w_P[i, k] = w_Pm[i, k]
 
 
+READMIT_SIGMA = 3.0     # a re-admitted row's innovation is made (at most) a 3-sigma event
+
+
 @jit
-def readmit_inflate(w, a, o, nc):
-    """A re-admitted row (rejected for longer than its rule allows): the filter, not the sensor, is
-    taken to be wrong, so its covariance is widened until the row's innovation y is consistent:
-    the variances of the states the row sees (H_i != 0; consider states excepted, which the row
-    cannot correct) grow by the common factor c that makes H P H^T + R = y^2, i.e.
-    c = (y^2 - S) / sum_i H_i^2 P_ii (a diagonal addition: P stays positive definite). Inflating
-    only R (as before) made a confident, wrong filter trust the row even less (issue 13)."""
+def readmit_inflate(w, P, x, a, o, nc):
+    """A re-admitted row (rejected for longer than its rule allows, its variance already inflated):
+    the filter, not the sensor, is taken to be wrong, so its covariance is widened until the row's
+    innovation y is a READMIT_SIGMA-sigma event: the variances of the states the row sees (H_i != 0;
+    consider states excepted, which the row cannot correct) grow by the common factor c that makes
+    H P H^T + R = (y / READMIT_SIGMA)^2, i.e. c = ((y / READMIT_SIGMA)^2 - S) / sum_i H_i^2 P_ii (a
+    diagonal addition: P stays positive definite). A row already within READMIT_SIGMA (a slipping
+    wheel against a coasting filter: 0.45 m/s against 0.5 m/s) is left as it is; a filter 5 m/s off
+    is pulled back. Inflating only R (as before) made a confident, wrong filter trust the row even
+    less (issue 13: velocity 4-10 m/s off with the odometer locked out for the rest of the run).
+    P, x: the covariance and error state the update starts from (EKF: w.P, w.x after ekf_start;
+    UKF: the prediction w.Pm, w.xm, before its sigma points are drawn); H row in w.H[o]."""
     h = w.H[o]
-    P = w.P
-    x = w.x
     nx = x.shape[0]
     y = w.row_z[a]
     for i in range(nx):
@@ -787,7 +793,8 @@ def readmit_inflate(w, a, o, nc):
         if h[i] != 0.0:
             for k in range(nx):
                 s += h[i] * P[i, k] * h[k]
-    if y * y <= s:
+    target = y * y / (READMIT_SIGMA * READMIT_SIGMA)
+    if target <= s:
         return
     d = 0.0
     for i in range(nx):
@@ -795,7 +802,7 @@ def readmit_inflate(w, a, o, nc):
             d += h[i] * h[i] * P[i, i]
     if d <= 0.0:
         return
-    c = (y * y - s) / d
+    c = (target - s) / d
     for i in range(nx):
         if h[i] != 0.0 and not _is_consider(w, i, nc):
             P[i, i] += c * P[i, i]
@@ -815,7 +822,7 @@ def ekf_update_row(w, out, ep, a, nc):
     innovation, Schmidt consider states held; returns (normalised innovation, S, accepted)."""
     o = w.row_slot[a]
     if w.row_readmit[a] == 1:
-        readmit_inflate(w, a, o, nc)
+        readmit_inflate(w, w.P, w.x, a, o, nc)
     consider_save(w, w.x, w.P, nc)
     q, S, ok = ekf_update_scalar(w.x, w.P, w.H[o], w.row_z[a], w.row_r[a], w.row_lo[a], w.row_hi[a], w.ph,
                                  False)

@@ -68,7 +68,9 @@ def _horizontal_error(tab, truth):
 
 @pytest.mark.parametrize("ratio", [0.3, 1.0])   # 30 % slip, and lift-off (wheel stops)
 def test_slipping_wheel_does_not_drag_the_solution(ratio):
-    slip = (25.0, 35.0, ratio)
+    # 2 s: shorter than odo_max_reject_s (3 s), after which a still-rejected wheel is re-admitted
+    # with a widened covariance (issue 13; test_long_slip_is_readmitted below)
+    slip = (25.0, 27.0, ratio)
     logs, init, truth, _ = synth_logs(7, slip=slip)
     clean, _, _, _ = synth_logs(7)
     robust = estimate(logs, init, matched_config(smooth=False), unaided=False)
@@ -80,14 +82,16 @@ def test_slipping_wheel_does_not_drag_the_solution(ratio):
     e_ref = _horizontal_error(ref.table, truth)
     print(f"slip {ratio}: final horizontal error robust {e_rob[-1]:.2f} m, naive {e_nai[-1]:.2f} m, "
           f"no slip {e_ref[-1]:.2f} m; robust 1-sigma {np.hypot(*nav_errors(robust.table, truth)[1][-1, :2]):.2f} m")
-    slipped_m = ratio * 10.0 * 1.5
+    slipped_m = ratio * 2.0 * 1.5
     assert e_nai[-1] > 0.5 * slipped_m                   # the naive filter follows the wheel
     assert e_rob[-1] < 0.25 * e_nai[-1]
     # while the wheel is rejected the filter coasts on INS + NHC + pendulums; its error stays
     # within what it predicts for itself
     _, sig = nav_errors(robust.table, truth)
     assert e_rob[-1] < 3.0 * np.hypot(sig[-1, 0], sig[-1, 1])
-    assert e_rob[-1] < e_ref[-1] + 0.2 * slipped_m
+    # the gate notices a 30 % slip only once its innovation has grown: part of it is followed
+    # (0.41 m of 0.9 m, the same before and after issue 13's re-admission change)
+    assert e_rob[-1] < e_ref[-1] + 0.5 * slipped_m
     # the rejections are where the slip is
     odo = robust.innovations["odometer"]
     rej = odo["rejected"][:, 0]
@@ -96,3 +100,21 @@ def test_slipping_wheel_does_not_drag_the_solution(ratio):
     assert inside.mean() > 0.9
     in_slip = (odo["time_s"] > slip[0] + 0.5) & (odo["time_s"] < slip[1])
     assert rej[in_slip].mean() > 0.9
+
+
+def test_long_lift_off_is_readmitted_not_locked_out():
+    """A wheel rejected for longer than odo_max_reject_s is the filter's problem (issue 13): it is
+    accepted again with a widened covariance, so the filter follows the wheel (the slipped distance
+    is lost, as dead reckoning loses it) instead of coasting for the rest of the run."""
+    slip = (25.0, 35.0, 1.0)
+    logs, init, truth, _ = synth_logs(7, slip=slip)
+    sol = estimate(logs, init, matched_config(smooth=False), unaided=False)
+    odo = sol.innovations["odometer"]
+    t = np.asarray(odo["time_s"])
+    used = np.asarray(odo["used"])[:, 0]
+    late = (t > slip[0] + 4.0) & (t < slip[1])
+    assert used[late].mean() > 0.9                          # re-admitted within the lift-off
+    after = t > slip[1] + 1.0
+    assert used[after].mean() > 0.9                         # and never locked out afterwards
+    e = _horizontal_error(sol.table, truth)
+    assert e[-1] < 1.2 * 10.0 * 1.5                          # about the slipped distance, no divergence
