@@ -234,6 +234,22 @@ class Twin:
 
     # ------------------------------------------------------------------ run
     def run(self, progress=None) -> RunResult:
+        """Step the twin to the end of the line (or a failure); the physics-rate record and the events.
+
+        Python's cyclic garbage collector is paused for the loop (restored after, also on an error): the
+        loop makes no reference cycles, and the collector's passes over the growing record cost ~2 % of the
+        loop for nothing (measured, benchmarks/bench_twin.py). The trajectory does not depend on it."""
+        import gc
+
+        was = gc.isenabled()
+        gc.disable()
+        try:
+            return self._run(progress)
+        finally:
+            if was:
+                gc.enable()
+
+    def _run(self, progress=None) -> RunResult:
         import time as _time
 
         p, c, b = self.p, self.c, self.body
