@@ -49,7 +49,15 @@ from pathlib import Path
 from scenarios.spec import resolve_scenario
 from scenarios.simulate_cli import simulate_scenario
 from twin.run import open_pipeline
+def _cpu_stat():
+    try:
+        with open("/proc/stat") as fh:
+            v = [int(x) for x in fh.readline().split()[1:]]
+        return sum(v[:8]), v[7]                 # all jiffies (user..steal), steal
+    except (OSError, ValueError, IndexError):
+        return 0, 0
 load0 = os.getloadavg()[0]
+stat0 = _cpu_stat()
 t0 = time.perf_counter()
 sc = resolve_scenario(args["scenario"])
 if args.get("pipeline"):
@@ -69,7 +77,34 @@ pipe = open_pipeline(sc.pipeline)            # builds on-demand pipelines (setup
 t_setup = time.perf_counter() - t0
 out = dict(case=args["name"], tree=args.get("tree", "after"), scenario=sc.id, pipeline_length_m=pipe.cl.length_m,
            physics_dt_s=sc.twin.physics_dt_s, n_sections=len(pipe.sections), setup_s=t_setup, load_start=load0)
-if args.get("floor"):
+if args.get("solver_stats"):
+    # where the floor goes: pybullet's own solver analytics (iterations used per step against the cap, residual
+    # left), on the same world and trajectory; not timed (the analytics cost time inside stepSimulation)
+    import numpy as np
+    import pybullet
+    from twin.world import Twin
+    orig = pybullet.stepSimulation
+    its, resid = [], []
+    def counted(*a, **k):
+        r = orig(*a, **k)
+        if r:
+            its.append(sum(d["numIterationsUsed"] for d in r))
+            resid.append(max(d["remainingResidual"] for d in r))
+        return r
+    tw_ = Twin(pipe.cl, pipe.sections, sc.pig, sc.twin, sc.drive, sc.seed, pipe.bore_inscribed_m)
+    pybullet.setPhysicsEngineParameter(reportSolverAnalytics=1, physicsClientId=tw_.c)
+    pybullet.stepSimulation = counted
+    try:
+        res = tw_.run()
+    finally:
+        pybullet.stepSimulation = orig
+    tw_.close()
+    its = np.array(its)
+    out.update(status=res.status, sim_time_s=res.steps * sc.twin.physics_dt_s, steps=res.steps,
+               solver_iterations_cap=sc.twin.solver_iterations, solver_iterations_mean=float(its.mean()),
+               solver_frac_at_cap=float(np.mean(its >= sc.twin.solver_iterations)),
+               solver_residual_median=float(np.median(resid)))
+elif args.get("floor"):
     # the same run with every stepSimulation call timed: the pybullet floor of this world and trajectory
     import pybullet
     from twin.world import Twin
@@ -158,6 +193,8 @@ else:
                     worst = max(worst, abs((R[j] - R[i]) / (D[j] - D[i]) - 1.0))
         out["wheel_straight_worst_err"] = worst
 out["load_end"] = os.getloadavg()[0]
+stat1 = _cpu_stat()
+out["steal_frac"] = (stat1[1] - stat0[1]) / max(1, stat1[0] - stat0[0])   # /proc/stat steal over the case, all CPUs
 out["child_in_process_s"] = time.perf_counter() - t_start
 print("RESULT " + json.dumps(out))
 """
@@ -219,6 +256,16 @@ def machine() -> dict:
             "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
 
 
+def _proc_stat():
+    """(all jiffies, steal jiffies) of /proc/stat's cpu line (0, 0 where unreadable)."""
+    try:
+        with open("/proc/stat") as fh:
+            v = [int(x) for x in fh.readline().split()[1:]]
+        return sum(v[:8]), v[7]
+    except (OSError, ValueError, IndexError):
+        return 0, 0
+
+
 def compare_truth(a_path, b_path) -> dict:
     """Truth of two runs of one scenario (before/after): final arclength and pose differences."""
     import numpy as np
@@ -253,6 +300,7 @@ def main(argv=None) -> int:
     ap.add_argument("--before", type=Path, default=None,
                     help="a tree of the base code (git worktree add /tmp/twin-base 84b1dd6): same cases, interleaved")
     ap.add_argument("--hilly-s", type=float, default=300.0, help="simulated seconds of the hilly-10km head (0 = whole line)")
+    ap.add_argument("--no-breakdown", action="store_true", help="skip the solver-iteration / cost breakdown runs")
     ap.add_argument("--no-truth-compare", action="store_true", help="skip the before/after truth comparison")
     ap.add_argument("--truth-only", metavar="SCENARIO", default=None,
                     help="only run SCENARIO (as released) in both trees (needs --before) and compare the truth")
@@ -287,6 +335,7 @@ def main(argv=None) -> int:
     t0 = time.time()
     mach = machine()
     print(f"CPU {mach['cpu_model']}, {mach['cpus']} cpus; pybullet {mach['pybullet']}; load {os.getloadavg()}")
+    stat_start = _proc_stat()
     rows = []
     truth_cmp = None
     with tempfile.TemporaryDirectory() as tmp:
@@ -307,6 +356,21 @@ def main(argv=None) -> int:
                 rows.append(run_case(root, name, floor=True, **case))
         if len(trees) > 1 and not a.no_truth_compare:
             truth_cmp = compare_truth(tmp / "truth_before.parquet", tmp / "truth_after.parquet")
+        breakdown = []
+        if not a.no_breakdown:
+            # where the time goes (this tree): solver iterations used, and the floor with one solver iteration
+            # (collision detection + dynamics + one sweep; a different trajectory, only its cost is of interest)
+            for case in cases:
+                st = run_case(ROOT, "after", solver_stats=True, **case)
+                f1 = run_case(ROOT, "after", floor=True, twin={"solver_iterations": 1}, **case)
+                full = next(r for r in rows if r["case"] == case["name"] and r["tree"] == "after" and "floor_rtf" in r)
+                breakdown.append({"case": case["name"], "solver_iterations_cap": st["solver_iterations_cap"],
+                                  "solver_iterations_mean": st["solver_iterations_mean"],
+                                  "solver_frac_at_cap": st["solver_frac_at_cap"],
+                                  "solver_residual_median": st["solver_residual_median"],
+                                  "floor_step_us": full["floor_step_us"], "floor_step_us_1_iteration": f1["floor_step_us"],
+                                  "loop_step_us": full["instr_loop_us"],
+                                  "loads": [st["load_start"], st["load_end"], f1["load_start"], f1["load_end"]]})
         # length independence (this tree): the same 120 s (240 m of straight at 2 m/s) on a 0.3 km and the 10 km line
         short = straight_spec(tmp, 300.0)
         c_short = run_case(ROOT, "after", name="0.3 km straight, 120 s @ 2 m/s", scenario="hilly-10km-v1",
@@ -318,13 +382,23 @@ def main(argv=None) -> int:
     table = summarize(rows)
     _print(table)
     print(f"\ntime per simulated second, 10 km / 0.3 km (same local pipe, CPU time): {ratio:.3f}")
+    for b in breakdown:
+        print(f"where the time goes, {b['case']}: loop {b['loop_step_us']:.0f} us/step = pybullet step "
+              f"{b['floor_step_us']:.0f} (of which {b['floor_step_us'] - b['floor_step_us_1_iteration']:.0f} us solver "
+              f"iterations 2..{b['solver_iterations_cap']}: {b['solver_iterations_mean']:.1f} used on average, at the cap "
+              f"in {100 * b['solver_frac_at_cap']:.0f} % of steps, median residual left {b['solver_residual_median']:.1e}; "
+              f"{b['floor_step_us_1_iteration']:.0f} us collision + dynamics + one sweep) + "
+              f"{b['loop_step_us'] - b['floor_step_us']:.0f} us Python and the other pybullet calls")
     if truth_cmp:
         print("truth before/after (yang2012-track-v1 @ 1 m/s): " + json.dumps(truth_cmp))
     if sweep:
         _print_sweep(sweep)
     print(f"target: RTF >= 20 (physics loop) and >= 15 (whole command) on an idle machine of this kind; "
           f"load now {os.getloadavg()[0]:.2f} (1-min, 2 cores shared)")
-    write_json_atomic(RESULTS, {"machine": mach, "summary": table, "runs": rows, "truth_before_after": truth_cmp,
+    stat_end = _proc_stat()
+    steal = (stat_end[1] - stat_start[1]) / max(1, stat_end[0] - stat_start[0])
+    print(f"/proc/stat steal over the whole benchmark: {100 * steal:.2f} % of all CPU time")
+    write_json_atomic(RESULTS, {"machine": mach, "steal_frac_bench": steal, "summary": table, "runs": rows, "truth_before_after": truth_cmp, "breakdown": breakdown,
                                 "length_cases": [c_short, c_long], "length_ratio_10km_over_0p3km": ratio,
                                 "dt_sweep": sweep, "quick": a.quick, "before_tree": str(a.before) if a.before else None,
                                 "loadavg_1min_end": os.getloadavg()[0], "bench_wall_s": time.time() - t0})
@@ -339,6 +413,7 @@ def summarize(rows) -> list[dict]:
         key = (r["case"], r["tree"])
         d = out.setdefault(key, {"case": r["case"], "tree": r["tree"], "loads": []})
         d["loads"] += [r["load_start"], r["load_end"]]
+        d["steal_max"] = max(d.get("steal_max", 0.0), r.get("steal_frac", 0.0))
         if "floor_rtf" in r:
             d.update(floor_rtf=r["floor_rtf"], floor_step_us=r["floor_step_us"], frac_floor=r["frac_floor"],
                      floor_static_us=r["floor_static_us"])
@@ -375,7 +450,7 @@ def dt_sweep() -> list[dict]:
 def _print(table) -> None:
     hdr = (f"{'case':34s} {'tree':>6s} {'sim s':>6s} {'floor':>6s} {'loop':>6s} {'cpu':>6s} {'frac':>5s} "
            f"{'us/st':>6s} {'fl us':>6s} {'simul':>6s} {'cmd':>6s} {'truth':>6s} {'sens':>6s} {'files':>6s} "
-           f"{'x phys':>6s} {'x cmd':>6s} {'load':>5s}")
+           f"{'x phys':>6s} {'x cmd':>6s} {'load':>5s} {'steal':>5s}")
     print(hdr)
     print("-" * len(hdr))
     for d in table:
@@ -385,12 +460,12 @@ def _print(table) -> None:
               f"{g('us_per_step', 0):6.0f} {g('floor_step_us', 0):6.0f} {g('rtf_simulate', 0):6.1f} "
               f"{g('rtf_command', 0):6.1f} {g('truth_s', 0):6.1f} {g('sensors_s', 0):6.1f} {g('files_s', 0):6.1f} "
               f"{g('speedup_physics', float('nan')):6.2f} {g('speedup_command', float('nan')):6.2f} "
-              f"{d['load_max']:5.2f}")
+              f"{d['load_max']:5.2f} {100 * d.get('steal_max', 0.0):4.1f}%")
     print("floor = RTF of the twin's own stepSimulation calls alone (same world, same trajectory); loop/cpu = RTF of"
           " Twin.run per wall/CPU s; frac = step time / loop time (one process); us/st, fl us = wall us per step of"
           " the loop / of stepSimulation; simul = RTF of simulate_scenario (physics + truth + sensors + files),"
           " cmd = per wall s of the whole process; truth/sens/files in s; x = after/before RTF; load = max 1-min"
-          " load average seen during the case")
+          " load average seen during the case; steal = max /proc/stat steal share during the case")
 
 
 def _print_sweep(sweep) -> None:
