@@ -168,6 +168,10 @@ def _parse_twin(d, where) -> TwinConfig:
             kw[k] = v
         elif k == "solver_iterations":
             kw[k] = _num(v, where, key, gt=0, integer=True)
+        elif k == "cone_friction":
+            kw[k] = _num(v, where, key, ge=0, integer=True)
+            if kw[k] not in (0, 1):
+                raise InputError(f"must be 1 (friction cone) or 0 (friction pyramid), got {v!r}", path=where, field=key)
         else:
             kw[k] = _num(v, where, key, ge=0.0)
     cfg = replace(TwinConfig(), **kw)

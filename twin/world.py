@@ -132,7 +132,7 @@ class Twin:
         p.resetSimulation(physicsClientId=c)
         p.setGravity(0, 0, -9.80665, physicsClientId=c)   # flat world; the IMU model applies normal gravity
         p.setPhysicsEngineParameter(fixedTimeStep=twin.physics_dt_s, numSolverIterations=twin.solver_iterations,
-                                    numSubSteps=0, deterministicOverlappingPairs=1, enableConeFriction=1,
+                                    numSubSteps=0, deterministicOverlappingPairs=1, enableConeFriction=int(twin.cone_friction),
                                     contactBreakingThreshold=twin.contact_breaking_threshold_m, physicsClientId=c)
         # measured (odometer wheel vs its true contact path on straights, bends-v1): at 1/240 s with 10 solver
         # iterations the rolling sphere wheel over-runs by 1.3-2 % at 3 m/s (pyramid friction) or by 2-8 % on
