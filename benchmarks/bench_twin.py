@@ -5,6 +5,8 @@
                                                                   # /tmp/twin-base (a worktree of the base commit), interleaved
     python benchmarks/bench_twin.py                               # + the physics-step sweep (odometer accuracy vs cost)
     python benchmarks/bench_twin.py --only-sweep                  # only the sweep (updates twin.json)
+    python benchmarks/bench_twin.py --only-variants               # only cheaper settings vs the default: RTF, truth
+                                                                  # differences, odometer on bends-v1 (updates twin.json)
 
 Per case and code tree ("after" = this tree, "before" = --before DIR), in separate processes, alternating
 after/before per case so that a drift of the machine's load hits both:
@@ -300,6 +302,10 @@ def main(argv=None) -> int:
     ap.add_argument("--before", type=Path, default=None,
                     help="a tree of the base code (git worktree add /tmp/twin-base 84b1dd6): same cases, interleaved")
     ap.add_argument("--hilly-s", type=float, default=300.0, help="simulated seconds of the hilly-10km head (0 = whole line)")
+    ap.add_argument("--variants", action="store_true",
+                    help="also measure cheaper settings (20 solver iterations, friction pyramid) against the default: "
+                         "RTF, truth differences, odometer on bends-v1")
+    ap.add_argument("--only-variants", action="store_true", help="only the --variants runs (updates twin.json)")
     ap.add_argument("--no-breakdown", action="store_true", help="skip the solver-iteration / cost breakdown runs")
     ap.add_argument("--no-truth-compare", action="store_true", help="skip the before/after truth comparison")
     ap.add_argument("--truth-only", metavar="SCENARIO", default=None,
@@ -318,6 +324,21 @@ def main(argv=None) -> int:
         old["dt_sweep"] = sweep
         write_json_atomic(RESULTS, old)
         print(f"updated {RESULTS} (dt_sweep)")
+        return 0
+    if a.only_variants:
+        mach = machine()
+        print(f"CPU {mach['cpu_model']}, {mach['cpus']} cpus; pybullet {mach['pybullet']}; load {os.getloadavg()}")
+        s0 = _proc_stat()
+        with tempfile.TemporaryDirectory() as vtmp:
+            rows = variants(Path(vtmp))
+        s1 = _proc_stat()
+        _print_variants(rows)
+        old = json.loads(RESULTS.read_text()) if RESULTS.is_file() else {}
+        old["variants"] = rows
+        old["variants_machine"] = dict(mach, loadavg_1min_end=os.getloadavg()[0],
+                                       steal_frac=(s1[1] - s0[1]) / max(1, s1[0] - s0[0]))
+        write_json_atomic(RESULTS, old)
+        print(f"updated {RESULTS} (variants)")
         return 0
     trees = [("after", ROOT)] + ([("before", a.before.resolve())] if a.before else [])
     if a.truth_only:
@@ -378,6 +399,10 @@ def main(argv=None) -> int:
         c_long = run_case(ROOT, "after", name="10 km hilly head, 120 s @ 2 m/s", scenario="hilly-10km-v1",
                           max_time_s=120.0, no_sensors=True)
     sweep = [] if a.quick else dt_sweep()
+    var_rows = []
+    if a.variants:
+        with tempfile.TemporaryDirectory() as vtmp:
+            var_rows = variants(Path(vtmp))
     ratio = c_long["cpu_physics_s"] / c_short["cpu_physics_s"]      # same simulated duration
     table = summarize(rows)
     _print(table)
@@ -393,12 +418,14 @@ def main(argv=None) -> int:
         print("truth before/after (yang2012-track-v1 @ 1 m/s): " + json.dumps(truth_cmp))
     if sweep:
         _print_sweep(sweep)
+    if var_rows:
+        _print_variants(var_rows)
     print(f"target: RTF >= 20 (physics loop) and >= 15 (whole command) on an idle machine of this kind; "
           f"load now {os.getloadavg()[0]:.2f} (1-min, 2 cores shared)")
     stat_end = _proc_stat()
     steal = (stat_end[1] - stat_start[1]) / max(1, stat_end[0] - stat_start[0])
     print(f"/proc/stat steal over the whole benchmark: {100 * steal:.2f} % of all CPU time")
-    write_json_atomic(RESULTS, {"machine": mach, "steal_frac_bench": steal, "summary": table, "runs": rows, "truth_before_after": truth_cmp, "breakdown": breakdown,
+    write_json_atomic(RESULTS, {"machine": mach, "steal_frac_bench": steal, "summary": table, "runs": rows, "truth_before_after": truth_cmp, "breakdown": breakdown, "variants": var_rows,
                                 "length_cases": [c_short, c_long], "length_ratio_10km_over_0p3km": ratio,
                                 "dt_sweep": sweep, "quick": a.quick, "before_tree": str(a.before) if a.before else None,
                                 "loadavg_1min_end": os.getloadavg()[0], "bench_wall_s": time.time() - t0})
@@ -433,6 +460,58 @@ def summarize(rows) -> list[dict]:
             d["speedup_physics_cpu"] = d["rtf_physics_cpu"] / base["rtf_physics_cpu"]
             d["speedup_command"] = d["rtf_command"] / base["rtf_command"]
     return res
+
+
+VARIANTS = {"default": {}, "20 solver iterations": {"solver_iterations": 20},
+            "friction pyramid": {"cone_friction": 0},
+            "friction pyramid + 20 iterations": {"cone_friction": 0, "solver_iterations": 20}}
+
+
+def variants(tmp: Path) -> list[dict]:
+    """Settings that cost less per step, against the default, in this tree: yang2012-track-v1 @ 1 m/s (loop RTF
+    and floor, interleaved per variant; truth against the default's), and the odometer on bends-v1 (the worst
+    straight of the full 3 m/s run, the 45 deg straight at 0.5 m/s: the odometer Must-show cases of dt_sweep)."""
+    out = []
+    case = dict(name="yang2012-track-v1 @ 1 m/s", scenario="yang2012-track-v1", profile=[[0.0, 1.0]])
+    for name, tw in VARIANTS.items():
+        r = run_case(ROOT, "after", twin=tw, save_truth=str(tmp / f"truth_variant_{len(out)}.parquet"), **case)
+        fl = run_case(ROOT, "after", twin=tw, floor=True, **case)
+        w3 = run_case(name=f"bends-v1 @ 3 m/s {name}", scenario="bends-v1-3mps-v1", wheel_check=True,
+                      no_sensors=True, twin=tw)
+        w05 = run_case(name=f"bends-v1 45deg straight @ 0.5 {name}", scenario="bends-v1-0p5mps-v1",
+                       wheel_check=True, max_time_s=32.0, twin=dict({"start_s_m": 163.0}, **tw), static_s=0.5,
+                       no_sensors=True)
+        d = {"variant": name, "twin": tw, "rtf_physics": r["rtf_physics"], "rtf_command": r["rtf_command"],
+             "us_per_step": r["us_per_step"], "floor_step_us": fl["floor_step_us"], "floor_rtf": fl["floor_rtf"],
+             "final_arclength_m": r["final_arclength_m"], "wheel_err_bends_3mps": w3["wheel_straight_worst_err"],
+             "wheel_err_45deg_0p5mps": w05["wheel_straight_worst_err"], "status_bends_3mps": w3["status"],
+             "loads": [x[k] for x in (r, fl, w3, w05) for k in ("load_start", "load_end")],
+             "steal_max": max(x.get("steal_frac", 0.0) for x in (r, fl, w3, w05))}
+        if out:
+            d["truth_vs_default"] = compare_truth(tmp / "truth_variant_0.parquet",
+                                                  tmp / f"truth_variant_{len(out)}.parquet")
+        out.append(d)
+    base = out[0]
+    for d in out:
+        d["speedup_physics"] = d["rtf_physics"] / base["rtf_physics"]
+        d["floor_ratio"] = d["floor_step_us"] / base["floor_step_us"]
+    return out
+
+
+def _print_variants(rows) -> None:
+    print(f"\n{'variant (this tree)':34s} {'RTF':>5s} {'x':>5s} {'floor':>6s} {'xfl':>5s} {'s_end':>9s} {'d_end':>7s} "
+          f"{'pos>1cm':>7s} {'maxpos':>7s} {'maxatt':>7s} {'odo 3':>6s} {'odo .5':>6s} {'load':>5s}")
+    for d in rows:
+        tc = d.get("truth_vs_default") or {}
+        print(f"{d['variant'][:34]:34s} {d['rtf_physics']:5.1f} {d['speedup_physics']:5.2f} {d['floor_rtf']:6.1f} "
+              f"{1 / d['floor_ratio']:5.2f} {d['final_arclength_m']:9.3f} "
+              f"{d['final_arclength_m'] - rows[0]['final_arclength_m']:+7.3f} "
+              f"{100 * tc.get('frac_samples_pos_over_1cm', 0.0):6.1f}% {tc.get('max_pos_diff_m', 0.0):7.3f} "
+              f"{tc.get('max_att_diff_deg', 0.0):7.3f} {100 * d['wheel_err_bends_3mps']:5.2f}% "
+              f"{100 * d['wheel_err_45deg_0p5mps']:5.2f}% {max(d['loads']):5.2f}")
+    print("RTF/x = physics-loop RTF and its ratio to the default; floor/xfl = pybullet-only RTF and its ratio; d_end ="
+          " final arclength - the default's [m]; pos>1cm, maxpos [m], maxatt [deg] = truth against the default's;"
+          " odo = worst odometer error on the bends-v1 straights (3 m/s full run; 45 deg straight at 0.5 m/s)")
 
 
 def dt_sweep() -> list[dict]:
