@@ -15,8 +15,8 @@ class TwinConfig:
     contact_breaking_threshold_m: float = 0.002
     cone_friction: int = 1                 # 1: Coulomb friction cone (pybullet enableConeFriction); 0: pybullet's
     #                                        friction pyramid (two independent directions: up to sqrt(2) mu N when a
-    #                                        contact slides along one and is pushed along the other; ~15 % cheaper per
-    #                                        step, see benchmarks/bench_twin.py --variants)
+    #                                        contact slides along one and is pushed along the other: a different run,
+    #                                        ~10-15 % cheaper per step, see README "Twin speed, issue 19 notes")
     sensor_rate_hz: float = 200.0          # truth output rate, 100..1000
     truth_cutoff_hz: float = 10.0          # zero-phase low-pass of the recorded pose before differentiation
     stuck_timeout_s: float = 5.0           # commanded > 0 but speed < stuck_speed for this long -> stuck

@@ -11,10 +11,16 @@ What is stepped and what collides (the cost model, see benchmarks/bench_twin.py)
   force, joint torques, roll torque, step; positional arguments) and appends one row to a flat list that
   becomes a float64 block every 8192 steps; the arclength monitor (pure-float centreline queries) runs
   every ``monitor_every_s``. The drive target on an arclength-basis profile is re-evaluated only when
-  the monitored arclength changes (it is a function of that arclength alone). Measured split
-  (benchmarks/bench_twin.py): ~75 % of the loop is pybullet's ``stepSimulation`` itself (about 40 %
-  of it sphere-triangle collision of the cups against the bore mesh, 55 % the multibody contact
-  solver), ~15 % the other pybullet calls, ~10 % Python arithmetic.
+  the monitored arclength changes (it is a function of that arclength alone); Python's cyclic garbage
+  collector is paused for the loop. Measured split (benchmarks/bench_twin.py, yang2012-track-v1 at 1 m/s,
+  2026-12-21): ~81 % of the loop is pybullet's ``stepSimulation``; of a step, ~30 % is solver iterations 2..30
+  (17.7 used on average: on the north-south straights the solver meets its 1e-7 residual in ~9, in the bends
+  it runs to the 30-iteration cap in most steps with the residual stuck near 6e-7), the rest collision of the
+  three spheres against the bore triangles, the multibody dynamics and the first solver sweep; ~19 % is the
+  Python side (the seven pybullet calls ~7.5 us, the arithmetic and the record ~10 us). Tried and measured,
+  no gain: the bore triangles in per-piece axis-aligned frames (tighter BVH boxes), articulated warm starting
+  of the contact solver; 20 iterations or pybullet's friction pyramid (``twin.cone_friction = 0``) are
+  cheaper but change the run (``bench_twin.py --variants``).
 
 The drive is a differential-pressure model: the force of the product on the pig's cups, along the
 pig axis, ``F = clip(Kp (v_cmd - v) + I, 0, F_max) (1 + noise)`` with ``dI/dt = Ki (v_cmd - v)``
