@@ -243,8 +243,9 @@ class Twin:
         """Step the twin to the end of the line (or a failure); the physics-rate record and the events.
 
         Python's cyclic garbage collector is paused for the loop (restored after, also on an error): the
-        loop makes no reference cycles, and the collector's passes over the growing record cost ~2 % of the
-        loop for nothing (measured, benchmarks/bench_twin.py). The trajectory does not depend on it."""
+        loop makes no reference cycles; perf put the collector at ~1.5 % of a 60 s run's samples, and an
+        in-process A/B over 400 s differed by no more than the host's noise (+-3 %). The trajectory does not
+        depend on it (bit-identical)."""
         import gc
 
         was = gc.isenabled()
