@@ -5,6 +5,8 @@
                                                                   # /tmp/twin-base (a worktree of the base commit), interleaved
     python benchmarks/bench_twin.py                               # + the physics-step sweep (odometer accuracy vs cost)
     python benchmarks/bench_twin.py --only-sweep                  # only the sweep (updates twin.json)
+    python benchmarks/bench_twin.py --only-variants               # only cheaper settings vs the default: RTF, truth
+                                                                  # differences, odometer on bends-v1 (updates twin.json)
 
 Per case and code tree ("after" = this tree, "before" = --before DIR), in separate processes, alternating
 after/before per case so that a drift of the machine's load hits both:
@@ -49,7 +51,15 @@ from pathlib import Path
 from scenarios.spec import resolve_scenario
 from scenarios.simulate_cli import simulate_scenario
 from twin.run import open_pipeline
+def _cpu_stat():
+    try:
+        with open("/proc/stat") as fh:
+            v = [int(x) for x in fh.readline().split()[1:]]
+        return sum(v[:8]), v[7]                 # all jiffies (user..steal), steal
+    except (OSError, ValueError, IndexError):
+        return 0, 0
 load0 = os.getloadavg()[0]
+stat0 = _cpu_stat()
 t0 = time.perf_counter()
 sc = resolve_scenario(args["scenario"])
 if args.get("pipeline"):
@@ -69,7 +79,34 @@ pipe = open_pipeline(sc.pipeline)            # builds on-demand pipelines (setup
 t_setup = time.perf_counter() - t0
 out = dict(case=args["name"], tree=args.get("tree", "after"), scenario=sc.id, pipeline_length_m=pipe.cl.length_m,
            physics_dt_s=sc.twin.physics_dt_s, n_sections=len(pipe.sections), setup_s=t_setup, load_start=load0)
-if args.get("floor"):
+if args.get("solver_stats"):
+    # where the floor goes: pybullet's own solver analytics (iterations used per step against the cap, residual
+    # left), on the same world and trajectory; not timed (the analytics cost time inside stepSimulation)
+    import numpy as np
+    import pybullet
+    from twin.world import Twin
+    orig = pybullet.stepSimulation
+    its, resid = [], []
+    def counted(*a, **k):
+        r = orig(*a, **k)
+        if r:
+            its.append(sum(d["numIterationsUsed"] for d in r))
+            resid.append(max(d["remainingResidual"] for d in r))
+        return r
+    tw_ = Twin(pipe.cl, pipe.sections, sc.pig, sc.twin, sc.drive, sc.seed, pipe.bore_inscribed_m)
+    pybullet.setPhysicsEngineParameter(reportSolverAnalytics=1, physicsClientId=tw_.c)
+    pybullet.stepSimulation = counted
+    try:
+        res = tw_.run()
+    finally:
+        pybullet.stepSimulation = orig
+    tw_.close()
+    its = np.array(its)
+    out.update(status=res.status, sim_time_s=res.steps * sc.twin.physics_dt_s, steps=res.steps,
+               solver_iterations_cap=sc.twin.solver_iterations, solver_iterations_mean=float(its.mean()),
+               solver_frac_at_cap=float(np.mean(its >= sc.twin.solver_iterations)),
+               solver_residual_median=float(np.median(resid)))
+elif args.get("floor"):
     # the same run with every stepSimulation call timed: the pybullet floor of this world and trajectory
     import pybullet
     from twin.world import Twin
@@ -158,6 +195,8 @@ else:
                     worst = max(worst, abs((R[j] - R[i]) / (D[j] - D[i]) - 1.0))
         out["wheel_straight_worst_err"] = worst
 out["load_end"] = os.getloadavg()[0]
+stat1 = _cpu_stat()
+out["steal_frac"] = (stat1[1] - stat0[1]) / max(1, stat1[0] - stat0[0])   # /proc/stat steal over the case, all CPUs
 out["child_in_process_s"] = time.perf_counter() - t_start
 print("RESULT " + json.dumps(out))
 """
@@ -219,6 +258,16 @@ def machine() -> dict:
             "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
 
 
+def _proc_stat():
+    """(all jiffies, steal jiffies) of /proc/stat's cpu line (0, 0 where unreadable)."""
+    try:
+        with open("/proc/stat") as fh:
+            v = [int(x) for x in fh.readline().split()[1:]]
+        return sum(v[:8]), v[7]
+    except (OSError, ValueError, IndexError):
+        return 0, 0
+
+
 def compare_truth(a_path, b_path) -> dict:
     """Truth of two runs of one scenario (before/after): final arclength and pose differences."""
     import numpy as np
@@ -253,6 +302,11 @@ def main(argv=None) -> int:
     ap.add_argument("--before", type=Path, default=None,
                     help="a tree of the base code (git worktree add /tmp/twin-base 84b1dd6): same cases, interleaved")
     ap.add_argument("--hilly-s", type=float, default=300.0, help="simulated seconds of the hilly-10km head (0 = whole line)")
+    ap.add_argument("--variants", action="store_true",
+                    help="also measure cheaper settings (20 solver iterations, friction pyramid) against the default: "
+                         "RTF, truth differences, odometer on bends-v1")
+    ap.add_argument("--only-variants", action="store_true", help="only the --variants runs (updates twin.json)")
+    ap.add_argument("--no-breakdown", action="store_true", help="skip the solver-iteration / cost breakdown runs")
     ap.add_argument("--no-truth-compare", action="store_true", help="skip the before/after truth comparison")
     ap.add_argument("--truth-only", metavar="SCENARIO", default=None,
                     help="only run SCENARIO (as released) in both trees (needs --before) and compare the truth")
@@ -271,6 +325,21 @@ def main(argv=None) -> int:
         write_json_atomic(RESULTS, old)
         print(f"updated {RESULTS} (dt_sweep)")
         return 0
+    if a.only_variants:
+        mach = machine()
+        print(f"CPU {mach['cpu_model']}, {mach['cpus']} cpus; pybullet {mach['pybullet']}; load {os.getloadavg()}")
+        s0 = _proc_stat()
+        with tempfile.TemporaryDirectory() as vtmp:
+            rows = variants(Path(vtmp))
+        s1 = _proc_stat()
+        _print_variants(rows)
+        old = json.loads(RESULTS.read_text()) if RESULTS.is_file() else {}
+        old["variants"] = rows
+        old["variants_machine"] = dict(mach, loadavg_1min_end=os.getloadavg()[0],
+                                       steal_frac=(s1[1] - s0[1]) / max(1, s1[0] - s0[0]))
+        write_json_atomic(RESULTS, old)
+        print(f"updated {RESULTS} (variants)")
+        return 0
     trees = [("after", ROOT)] + ([("before", a.before.resolve())] if a.before else [])
     if a.truth_only:
         if not a.before:
@@ -287,6 +356,7 @@ def main(argv=None) -> int:
     t0 = time.time()
     mach = machine()
     print(f"CPU {mach['cpu_model']}, {mach['cpus']} cpus; pybullet {mach['pybullet']}; load {os.getloadavg()}")
+    stat_start = _proc_stat()
     rows = []
     truth_cmp = None
     with tempfile.TemporaryDirectory() as tmp:
@@ -307,6 +377,21 @@ def main(argv=None) -> int:
                 rows.append(run_case(root, name, floor=True, **case))
         if len(trees) > 1 and not a.no_truth_compare:
             truth_cmp = compare_truth(tmp / "truth_before.parquet", tmp / "truth_after.parquet")
+        breakdown = []
+        if not a.no_breakdown:
+            # where the time goes (this tree): solver iterations used, and the floor with one solver iteration
+            # (collision detection + dynamics + one sweep; a different trajectory, only its cost is of interest)
+            for case in cases:
+                st = run_case(ROOT, "after", solver_stats=True, **case)
+                f1 = run_case(ROOT, "after", floor=True, twin={"solver_iterations": 1}, **case)
+                full = next(r for r in rows if r["case"] == case["name"] and r["tree"] == "after" and "floor_rtf" in r)
+                breakdown.append({"case": case["name"], "solver_iterations_cap": st["solver_iterations_cap"],
+                                  "solver_iterations_mean": st["solver_iterations_mean"],
+                                  "solver_frac_at_cap": st["solver_frac_at_cap"],
+                                  "solver_residual_median": st["solver_residual_median"],
+                                  "floor_step_us": full["floor_step_us"], "floor_step_us_1_iteration": f1["floor_step_us"],
+                                  "loop_step_us": full["instr_loop_us"],
+                                  "loads": [st["load_start"], st["load_end"], f1["load_start"], f1["load_end"]]})
         # length independence (this tree): the same 120 s (240 m of straight at 2 m/s) on a 0.3 km and the 10 km line
         short = straight_spec(tmp, 300.0)
         c_short = run_case(ROOT, "after", name="0.3 km straight, 120 s @ 2 m/s", scenario="hilly-10km-v1",
@@ -314,17 +399,33 @@ def main(argv=None) -> int:
         c_long = run_case(ROOT, "after", name="10 km hilly head, 120 s @ 2 m/s", scenario="hilly-10km-v1",
                           max_time_s=120.0, no_sensors=True)
     sweep = [] if a.quick else dt_sweep()
+    var_rows = []
+    if a.variants:
+        with tempfile.TemporaryDirectory() as vtmp:
+            var_rows = variants(Path(vtmp))
     ratio = c_long["cpu_physics_s"] / c_short["cpu_physics_s"]      # same simulated duration
     table = summarize(rows)
     _print(table)
     print(f"\ntime per simulated second, 10 km / 0.3 km (same local pipe, CPU time): {ratio:.3f}")
+    for b in breakdown:
+        print(f"where the time goes, {b['case']}: loop {b['loop_step_us']:.0f} us/step = pybullet step "
+              f"{b['floor_step_us']:.0f} (of which {b['floor_step_us'] - b['floor_step_us_1_iteration']:.0f} us solver "
+              f"iterations 2..{b['solver_iterations_cap']}: {b['solver_iterations_mean']:.1f} used on average, at the cap "
+              f"in {100 * b['solver_frac_at_cap']:.0f} % of steps, median residual left {b['solver_residual_median']:.1e}; "
+              f"{b['floor_step_us_1_iteration']:.0f} us collision + dynamics + one sweep) + "
+              f"{b['loop_step_us'] - b['floor_step_us']:.0f} us Python and the other pybullet calls")
     if truth_cmp:
         print("truth before/after (yang2012-track-v1 @ 1 m/s): " + json.dumps(truth_cmp))
     if sweep:
         _print_sweep(sweep)
+    if var_rows:
+        _print_variants(var_rows)
     print(f"target: RTF >= 20 (physics loop) and >= 15 (whole command) on an idle machine of this kind; "
           f"load now {os.getloadavg()[0]:.2f} (1-min, 2 cores shared)")
-    write_json_atomic(RESULTS, {"machine": mach, "summary": table, "runs": rows, "truth_before_after": truth_cmp,
+    stat_end = _proc_stat()
+    steal = (stat_end[1] - stat_start[1]) / max(1, stat_end[0] - stat_start[0])
+    print(f"/proc/stat steal over the whole benchmark: {100 * steal:.2f} % of all CPU time")
+    write_json_atomic(RESULTS, {"machine": mach, "steal_frac_bench": steal, "summary": table, "runs": rows, "truth_before_after": truth_cmp, "breakdown": breakdown, "variants": var_rows,
                                 "length_cases": [c_short, c_long], "length_ratio_10km_over_0p3km": ratio,
                                 "dt_sweep": sweep, "quick": a.quick, "before_tree": str(a.before) if a.before else None,
                                 "loadavg_1min_end": os.getloadavg()[0], "bench_wall_s": time.time() - t0})
@@ -339,6 +440,7 @@ def summarize(rows) -> list[dict]:
         key = (r["case"], r["tree"])
         d = out.setdefault(key, {"case": r["case"], "tree": r["tree"], "loads": []})
         d["loads"] += [r["load_start"], r["load_end"]]
+        d["steal_max"] = max(d.get("steal_max", 0.0), r.get("steal_frac", 0.0))
         if "floor_rtf" in r:
             d.update(floor_rtf=r["floor_rtf"], floor_step_us=r["floor_step_us"], frac_floor=r["frac_floor"],
                      floor_static_us=r["floor_static_us"])
@@ -360,6 +462,58 @@ def summarize(rows) -> list[dict]:
     return res
 
 
+VARIANTS = {"default": {}, "20 solver iterations": {"solver_iterations": 20},
+            "friction pyramid": {"cone_friction": 0},
+            "friction pyramid + 20 iterations": {"cone_friction": 0, "solver_iterations": 20}}
+
+
+def variants(tmp: Path) -> list[dict]:
+    """Settings that cost less per step, against the default, in this tree: yang2012-track-v1 @ 1 m/s (loop RTF
+    and floor, interleaved per variant; truth against the default's), and the odometer on bends-v1 (the worst
+    straight of the full 3 m/s run, the 45 deg straight at 0.5 m/s: the odometer Must-show cases of dt_sweep)."""
+    out = []
+    case = dict(name="yang2012-track-v1 @ 1 m/s", scenario="yang2012-track-v1", profile=[[0.0, 1.0]])
+    for name, tw in VARIANTS.items():
+        r = run_case(ROOT, "after", twin=tw, save_truth=str(tmp / f"truth_variant_{len(out)}.parquet"), **case)
+        fl = run_case(ROOT, "after", twin=tw, floor=True, **case)
+        w3 = run_case(name=f"bends-v1 @ 3 m/s {name}", scenario="bends-v1-3mps-v1", wheel_check=True,
+                      no_sensors=True, twin=tw)
+        w05 = run_case(name=f"bends-v1 45deg straight @ 0.5 {name}", scenario="bends-v1-0p5mps-v1",
+                       wheel_check=True, max_time_s=32.0, twin=dict({"start_s_m": 163.0}, **tw), static_s=0.5,
+                       no_sensors=True)
+        d = {"variant": name, "twin": tw, "rtf_physics": r["rtf_physics"], "rtf_command": r["rtf_command"],
+             "us_per_step": r["us_per_step"], "floor_step_us": fl["floor_step_us"], "floor_rtf": fl["floor_rtf"],
+             "final_arclength_m": r["final_arclength_m"], "wheel_err_bends_3mps": w3["wheel_straight_worst_err"],
+             "wheel_err_45deg_0p5mps": w05["wheel_straight_worst_err"], "status_bends_3mps": w3["status"],
+             "loads": [x[k] for x in (r, fl, w3, w05) for k in ("load_start", "load_end")],
+             "steal_max": max(x.get("steal_frac", 0.0) for x in (r, fl, w3, w05))}
+        if out:
+            d["truth_vs_default"] = compare_truth(tmp / "truth_variant_0.parquet",
+                                                  tmp / f"truth_variant_{len(out)}.parquet")
+        out.append(d)
+    base = out[0]
+    for d in out:
+        d["speedup_physics"] = d["rtf_physics"] / base["rtf_physics"]
+        d["floor_ratio"] = d["floor_step_us"] / base["floor_step_us"]
+    return out
+
+
+def _print_variants(rows) -> None:
+    print(f"\n{'variant (this tree)':34s} {'RTF':>5s} {'x':>5s} {'floor':>6s} {'xfl':>5s} {'s_end':>9s} {'d_end':>7s} "
+          f"{'pos>1cm':>7s} {'maxpos':>7s} {'maxatt':>7s} {'odo 3':>6s} {'odo .5':>6s} {'load':>5s}")
+    for d in rows:
+        tc = d.get("truth_vs_default") or {}
+        print(f"{d['variant'][:34]:34s} {d['rtf_physics']:5.1f} {d['speedup_physics']:5.2f} {d['floor_rtf']:6.1f} "
+              f"{1 / d['floor_ratio']:5.2f} {d['final_arclength_m']:9.3f} "
+              f"{d['final_arclength_m'] - rows[0]['final_arclength_m']:+7.3f} "
+              f"{100 * tc.get('frac_samples_pos_over_1cm', 0.0):6.1f}% {tc.get('max_pos_diff_m', 0.0):7.3f} "
+              f"{tc.get('max_att_diff_deg', 0.0):7.3f} {100 * d['wheel_err_bends_3mps']:5.2f}% "
+              f"{100 * d['wheel_err_45deg_0p5mps']:5.2f}% {max(d['loads']):5.2f}")
+    print("RTF/x = physics-loop RTF and its ratio to the default; floor/xfl = pybullet-only RTF and its ratio; d_end ="
+          " final arclength - the default's [m]; pos>1cm, maxpos [m], maxatt [deg] = truth against the default's;"
+          " odo = worst odometer error on the bends-v1 straights (3 m/s full run; 45 deg straight at 0.5 m/s)")
+
+
 def dt_sweep() -> list[dict]:
     """Physics step vs cost and odometer accuracy: full bends-v1 at 3 m/s, and its 45 deg straight at 0.5 m/s."""
     out = []
@@ -375,7 +529,7 @@ def dt_sweep() -> list[dict]:
 def _print(table) -> None:
     hdr = (f"{'case':34s} {'tree':>6s} {'sim s':>6s} {'floor':>6s} {'loop':>6s} {'cpu':>6s} {'frac':>5s} "
            f"{'us/st':>6s} {'fl us':>6s} {'simul':>6s} {'cmd':>6s} {'truth':>6s} {'sens':>6s} {'files':>6s} "
-           f"{'x phys':>6s} {'x cmd':>6s} {'load':>5s}")
+           f"{'x phys':>6s} {'x cmd':>6s} {'load':>5s} {'steal':>5s}")
     print(hdr)
     print("-" * len(hdr))
     for d in table:
@@ -385,12 +539,12 @@ def _print(table) -> None:
               f"{g('us_per_step', 0):6.0f} {g('floor_step_us', 0):6.0f} {g('rtf_simulate', 0):6.1f} "
               f"{g('rtf_command', 0):6.1f} {g('truth_s', 0):6.1f} {g('sensors_s', 0):6.1f} {g('files_s', 0):6.1f} "
               f"{g('speedup_physics', float('nan')):6.2f} {g('speedup_command', float('nan')):6.2f} "
-              f"{d['load_max']:5.2f}")
+              f"{d['load_max']:5.2f} {100 * d.get('steal_max', 0.0):4.1f}%")
     print("floor = RTF of the twin's own stepSimulation calls alone (same world, same trajectory); loop/cpu = RTF of"
           " Twin.run per wall/CPU s; frac = step time / loop time (one process); us/st, fl us = wall us per step of"
           " the loop / of stepSimulation; simul = RTF of simulate_scenario (physics + truth + sensors + files),"
           " cmd = per wall s of the whole process; truth/sens/files in s; x = after/before RTF; load = max 1-min"
-          " load average seen during the case")
+          " load average seen during the case; steal = max /proc/stat steal share during the case")
 
 
 def _print_sweep(sweep) -> None:
