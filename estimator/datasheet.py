@@ -154,9 +154,9 @@ def initial_sigmas(ds: Datasheet, static_s: float, zero_offsets_removed: bool,
                                accel_bias_mps2=sa)
 
 
-def clipping_mask(imu: dict, ds: Datasheet, fraction: float = 0.98, per_axis: bool = False):
-    """(gyro_clipped, accel_clipped) per IMU sample: any axis at >= ``fraction`` of the range
-    (``per_axis``: (n, 3) masks, one column per body axis)."""
+def clipping_mask(imu: dict, ds: Datasheet, fraction: float = 0.98) -> tuple[np.ndarray, np.ndarray]:
+    """(gyro_clipped, accel_clipped): (n, 3) masks per IMU sample and body axis, True where the
+    axis is at >= ``fraction`` of the datasheet range (``.any(axis=1)``: any axis)."""
     g_lim = ds.gyro["range_deg_s"] * _DEG * fraction
     a_lim = ds.accel["range_g"] * _G0 * fraction
     n = len(imu["time_s"])
@@ -167,7 +167,7 @@ def clipping_mask(imu: dict, ds: Datasheet, fraction: float = 0.98, per_axis: bo
             gc[:, i] = np.abs(np.asarray(imu[f"gyro_{ax}_radps"], float)) >= g_lim
         if math.isfinite(a_lim):
             ac[:, i] = np.abs(np.asarray(imu[f"accel_{ax}_mps2"], float)) >= a_lim
-    return (gc, ac) if per_axis else (gc.any(axis=1), ac.any(axis=1))
+    return gc, ac
 
 
 def _run_lengths(mask: np.ndarray) -> np.ndarray:
@@ -188,7 +188,7 @@ def clipping_variance(imu: dict, ds: Datasheet, k0: int, dec: int, n_ep: int) ->
     y, z (m/s)^2]; for each axis the sum over its saturated samples of (range dt)^2 times their
     position in the axis' saturated run."""
     t = np.asarray(imu["time_s"], float)
-    gc, ac = clipping_mask(imu, ds, per_axis=True)
+    gc, ac = clipping_mask(imu, ds)
     out = np.zeros((n_ep, 6))
     if not (gc.any() or ac.any()):
         return out

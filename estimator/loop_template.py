@@ -31,15 +31,14 @@ def update_ukf(w, out, ep, m, lp, nc, sums):
     prediction; observations evaluated at each point by the generated ``predict_points``);
     sums: add the accepted rows to the smoother's chunk sums."""
     if m > 0:
-        readmitted = False
+        # widen the prediction for the re-admitted rows (Jacobian rows evaluated once, if any)
+        have_h = False
         for a in range(m):
             if w.row_readmit[a] == 1:
-                readmitted = True
-        if readmitted:            # widen the prediction for the re-admitted rows (their Jacobian rows)
-            jacobian_rows(w)  # noqa: F821 (generated)
-            for a in range(m):
-                if w.row_readmit[a] == 1:
-                    readmit_inflate(w, w.Pm, w.xm, a, w.row_slot[a], nc)
+                if not have_h:
+                    jacobian_rows(w)  # noqa: F821 (generated)
+                    have_h = True
+                readmit_inflate(w, w.Pm, w.xm, a, w.row_slot[a], nc)
         chol_lower(w.Pm, w.Lm, w.xm.shape[0])
         predict_points(w, m, lp)  # noqa: F821 (generated)
         ms = ukf_update(w, m, lp, nc)

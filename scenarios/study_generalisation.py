@@ -292,18 +292,18 @@ def simulate_case(p: dict) -> dict:
     return {"case_id": case.case_id, "skipped": False, **twin}
 
 
-def _clip_fractions(logs_dir: Path, preset: str) -> dict:
-    """Fraction of IMU samples at the gyro / accelerometer range of the preset (any axis)."""
+def _clip_fractions(logs_dir: Path) -> dict:
+    """Fraction of IMU samples at the gyro / accelerometer range (any axis), by the rule the filter
+    uses (estimator.datasheet.clipping_mask, with the datasheet of the log's meta.json)."""
+    from estimator.datasheet import clipping_mask, datasheet_from_meta
     from navcore.schema import read_table
-    from sensors.presets import imu_preset
 
-    m = imu_preset(preset)
+    ds = datasheet_from_meta(json.loads((logs_dir / "meta.json").read_text()))
     imu = read_table(logs_dir / "imu.parquet", "imu")
+    gc, ac = clipping_mask(imu, ds)
     g = np.max(np.abs(np.stack([imu[f"gyro_{a}_radps"] for a in "xyz"], -1)), axis=1)
-    f = np.max(np.abs(np.stack([imu[f"accel_{a}_mps2"] for a in "xyz"], -1)), axis=1)
-    return {"gyro_clipped_frac": float(np.mean(g >= 0.98 * math.radians(m.gyro.range_deg_s))),
-            "accel_clipped_frac": float(np.mean(f >= 0.98 * m.accel.range_g * 9.80665)),
-            "gyro_peak_deg_s": float(np.degrees(g.max())), "gyro_range_deg_s": float(m.gyro.range_deg_s)}
+    return {"gyro_clipped_frac": float(gc.any(axis=1).mean()), "accel_clipped_frac": float(ac.any(axis=1).mean()),
+            "gyro_peak_deg_s": float(np.degrees(g.max())), "gyro_range_deg_s": float(ds.gyro["range_deg_s"])}
 
 
 def run_one(p: dict) -> dict:
@@ -343,7 +343,7 @@ def run_one(p: dict) -> dict:
                                                   "pipeline": f"{case.case_id}", "status": twin["status"]})
     del truth
     tm["sensors_s"] = time.perf_counter() - t0
-    clip = _clip_fractions(tmp / "logs", p["preset"])
+    clip = _clip_fractions(tmp / "logs")
     t0 = time.perf_counter()
     est = estimate_run(tmp, est_cfg, log=lambda *a, **k: None)
     tm["estimate_s"] = time.perf_counter() - t0

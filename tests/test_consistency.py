@@ -69,7 +69,7 @@ def _horizontal_error(tab, truth):
 @pytest.mark.parametrize("ratio", [0.3, 1.0])   # 30 % slip, and lift-off (wheel stops)
 def test_slipping_wheel_does_not_drag_the_solution(ratio):
     # 2 s: shorter than odo_max_reject_s (3 s), after which a still-rejected wheel is re-admitted
-    # with a widened covariance (issue 13; test_long_slip_is_readmitted below)
+    # with a widened covariance (issue 13; test_long_lift_off_is_readmitted_not_locked_out below)
     slip = (25.0, 27.0, ratio)
     logs, init, truth, _ = synth_logs(7, slip=slip)
     clean, _, _, _ = synth_logs(7)
