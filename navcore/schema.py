@@ -249,6 +249,18 @@ WELD_CROSSINGS = _register(Table(
 ))
 
 
+TRUTH_HF = _register(Table(
+    "truth_hf",
+    (TIME, *_vec("omega_hf", "rad/s", "body-frame angular rate of the pig's weld / vibration motion above the "
+                 "truth's band", suffix="_radps"),
+     *_vec("f_hf", "m/s^2", "body-frame specific force at the IMU point of the same motion", suffix="_mps2")),
+    "The weld-crossing and cup-wall vibration motion between 0.4 x the truth rate and 0.4 x this table's rate "
+    "(twin.imu_hf_rate_hz; twin/weldshock.py HighBand), on the grid time_s = j / rate from the truth's t = 0: "
+    "what the truth at the sensor rate cannot carry, for the IMU model's bandwidth, range and sampling "
+    "(sensors/imu_hf.py). Not part of the pose (it integrates to micrometres).",
+))
+
+
 # ----------------------------------------------------------------------------- atomic files
 @contextmanager
 def atomic_path(path) -> Iterator[Path]:

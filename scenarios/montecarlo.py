@@ -131,7 +131,8 @@ def _logs_in_memory(sl, truth, cfg, seed, meta, base: Path, folder: Path):
     twin_slips = None
     if (base / "labels" / "slips.parquet").exists():
         twin_slips = schema.read_table(base / "labels" / "slips.parquet", "slips")
-    tables, m = sl.simulate_logs(truth, cfg, seed, twin_slips=twin_slips)
+    from sensors.imu_hf import read_truth_hf
+    tables, m = sl.simulate_logs(truth, cfg, seed, twin_slips=twin_slips, hf=read_truth_hf(base / "truth.parquet"))
     m = {**{k: v for k, v in (meta or {}).items() if k not in m}, **m}
     m = json.loads(json.dumps(m, default=schema._json_default))
     for name in ("imu", "odometer", "pendulum", "markers"):
@@ -189,7 +190,8 @@ def mc_one(p: dict) -> dict:
         meta["seed"] = rseed
         t0 = time.perf_counter()
         if p.get("keep_logs") or not p.get("in_memory", True):
-            sl.write_logs(truth, sc.sensors, rseed, tmp, meta)
+            from sensors.imu_hf import read_truth_hf
+            sl.write_logs(truth, sc.sensors, rseed, tmp, meta, hf=read_truth_hf(base / "truth.parquet"))
         else:
             logs_mem = _logs_in_memory(sl, truth, sc.sensors, rseed, meta, base, tmp)
         tm["sensors_s"] = time.perf_counter() - t0

@@ -300,7 +300,8 @@ def run_scenario(sc, out: Path, *, plots=True, reuse_sim=False, log=_step, singl
                 shutil.copyfile(out / "labels" / "slips.parquet", folder / "labels" / "slips.parquet")
             meta = {**(read_json_or_none(out / "logs" / "meta.json") or {}), "processing": p.name}
             meta = {k: meta[k] for k in ("scenario", "seed", "pipeline", "status", "processing") if k in meta}
-            write_logs(truth, p.sensors, sc.seed, folder, meta)
+            from sensors.imu_hf import read_truth_hf
+            write_logs(truth, p.sensors, sc.seed, folder, meta, hf=read_truth_hf(out / "truth.parquet"))
             logs_dir = folder / "logs"
         elif folder != out:
             logs_dir = out / "logs"

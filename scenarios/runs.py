@@ -137,7 +137,9 @@ def run_folder(src: RunSource, index: int, cache_dir=None, log=None) -> Path:
     if not (folder / "logs" / "meta.json").exists():
         from sensors.logs import write_logs
         truth = read_table(top / "truth.parquet", "truth")
-        write_logs(truth, sc.sensors, index, folder, {"scenario": sc.id, "seed": index, "truth_seed": sc.seed})
+        from sensors.imu_hf import read_truth_hf
+        write_logs(truth, sc.sensors, index, folder, {"scenario": sc.id, "seed": index, "truth_seed": sc.seed},
+                   hf=read_truth_hf(top / "truth.parquet"))
     return folder
 
 

@@ -2,6 +2,7 @@
 
 Writes (all atomically; same scenario + seed -> byte-identical files):
     DIR/truth.parquet        navcore 'truth' table at the sensor rate
+    DIR/truth_hf.parquet     navcore 'truth_hf' (only with twin.imu_hf_rate_hz > 0 and the weld / vibration model on)
     DIR/events.parquet       navcore 'events' (bend entry/exit, welds, slip/lift-off, stops, stuck, ...)
     DIR/labels/slips.parquet navcore 'slips' (slip and lift-off intervals, wheel arclength)
     DIR/labels/bends.parquet, welds.parquet, friction_zones.parquet (the pipeline's labels)
@@ -67,6 +68,9 @@ def simulate_scenario(sc, out: Path, *, progress: bool = False, log=print, senso
                 metadata={"pipeline": pipe.name})
     wc = diag.get("weld_crossings") or empty_weld_crossings()
     write_table(out / "labels" / "weld_crossings.parquet", "weld_crossings", wc, metadata=meta)
+    hf = diag.get("truth_hf")
+    if hf is not None:
+        write_table(out / "truth_hf.parquet", "truth_hf", hf, metadata={**meta, "rate_hz": sc.twin.imu_hf_rate_hz})
     stuck = [e for e in events if e["event"] in ("stuck", "left_bore")]
     summary = {**meta, "steps": res.steps, "sim_time_s": float(truth["time_s"][-1]),
                "final_arclength_m": float(truth["arclength_m"][-1]), "pipeline_length_m": float(pipe.cl.length_m),
@@ -76,7 +80,7 @@ def simulate_scenario(sc, out: Path, *, progress: bool = False, log=print, senso
                "failure": stuck[0] if stuck else None}
     write_json_atomic(out / "twin.json", summary)
     write_text_atomic(out / "scenario.yaml", scenario_yaml(sc))
-    logs = _write_logs(truth, sc, out, meta) if sensor_logs else False
+    logs = _write_logs(truth, sc, out, meta, hf) if sensor_logs else False
     sps = res.steps * sc.twin.physics_dt_s / max(res.wall_s, 1e-9)
     msg = {"end": "reached the end", "max_time": "stopped at --max-time / twin.max_time_s",
            "stuck": "STUCK", "left_bore": "LEFT THE BORE (numerical failure)"}[res.status]
@@ -95,7 +99,7 @@ def empty_weld_crossings() -> dict:
             "imu_arclength_m": z, "speed_mps": z, "bead_height_m": z, "peak_f_mps2": z, "peak_f_raw_mps2": z}
 
 
-def _write_logs(truth, sc, out, meta) -> bool:
+def _write_logs(truth, sc, out, meta, hf=None) -> bool:
     try:
         import sensors.logs as sl
     except ImportError:
@@ -103,7 +107,7 @@ def _write_logs(truth, sc, out, meta) -> bool:
     fn = getattr(sl, "write_logs", None)
     if fn is None:
         return False
-    fn(truth, sensor_section(sc), sc.seed, Path(out), dict(meta))
+    fn(truth, sensor_section(sc), sc.seed, Path(out), dict(meta), hf=hf)
     return True
 
 

@@ -192,6 +192,11 @@ def _parse_twin(d, where) -> TwinConfig:
     if not cfg.truth_cutoff_hz < 0.45 / cfg.physics_dt_s:
         raise InputError(f"must be below 0.45 x the physics rate ({0.45 / cfg.physics_dt_s:.0f} Hz)",
                          path=where, field="twin.truth_cutoff_hz")
+    if cfg.imu_hf_rate_hz:
+        from twin.weldshock import hf_rate_problem
+        why = hf_rate_problem(cfg)
+        if why:
+            raise InputError(why, path=where, field="twin.imu_hf_rate_hz")
     return cfg
 
 

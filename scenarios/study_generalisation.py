@@ -339,8 +339,10 @@ def run_one(p: dict) -> dict:
     receiver = receiver_s_m(truth, twin["status"])
     sensors = run_sensors(p["preset"], bool(p["survey"]), receiver)
     est_cfg = run_estimator(bool(p["survey"]))
+    from sensors.imu_hf import read_truth_hf
     sl.write_logs(truth, sensors, case.seed, tmp, {"scenario": f"study-{rid}", "seed": case.seed,
-                                                  "pipeline": f"{case.case_id}", "status": twin["status"]})
+                                                  "pipeline": f"{case.case_id}", "status": twin["status"]},
+                  hf=read_truth_hf(tfold / "truth.parquet"))
     del truth
     tm["sensors_s"] = time.perf_counter() - t0
     clip = _clip_fractions(tmp / "logs")

@@ -167,17 +167,19 @@ def ideal_increments(t, lat, h, ve, vn, vu, ae, an, au, qx, qy, qz, qw, wx, wy, 
 
 @nb.njit(cache=True, fastmath=False)
 def apply_errors(t, rate, force, M, nl, G, b0, rng_, lsb, t0s, ds, slow, t0f, df, fast, white,
-                 sos, zi, out):
+                 sos, zi, post, out):
     """Measured rates for one axis group (see sensors.imu_errors); updates the filter state ``zi``.
 
     rate, force, white, out: (n, 3); M, G: (3, 3); nl, b0: (3,); slow/fast: (m, 3) process values on
     uniform grids starting at t0s/t0f with steps ds/df; sos: (ns, 6) (ns = 0: no filter);
-    zi: (ns, 2, 3); lsb <= 0: no quantization.
+    zi: (ns, 2, 3); lsb <= 0: no quantization; post: (n, 3) added after the filter, before the range and
+    quantization (the high band, sensors.imu_hf), or (0, 3) for none.
     """
     n = rate.shape[0]
     nsec = sos.shape[0]
     ms = slow.shape[0]
     mf = fast.shape[0]
+    has_post = post.shape[0] > 0
     for k in range(n):
         r0 = rate[k, 0]
         r1 = rate[k, 1]
@@ -204,6 +206,8 @@ def apply_errors(t, rate, force, M, nl, G, b0, rng_, lsb, t0s, ds, slow, t0f, df
                 y = sos[s, 0] * x + zi[s, 0, a]
                 zi[s, 0, a] = sos[s, 1] * x - sos[s, 4] * y + zi[s, 1, a]
                 zi[s, 1, a] = sos[s, 2] * x - sos[s, 5] * y
+            if has_post:
+                y += post[k, a]
             if y > rng_:
                 y = rng_
             elif y < -rng_:

@@ -34,6 +34,7 @@ from .models import BIAS_FLOOR, ImuErrorModel
 
 SLOW_DECIMATION = 20
 CHUNK = 65536
+_NO_POST = np.zeros((0, 3))
 
 
 # ----------------------------------------------------------------------------- Allan models
@@ -150,8 +151,9 @@ class AxisGroupErrors:
         y = y + self._grid(self.slow, self.ds, t) + self._grid(self.fast, self.df, t) + white
         return y
 
-    def apply(self, t, rate, f_true=None):
-        """Measured rates (n, 3) for true mean rates ``rate`` (n, 3) at times ``t``."""
+    def apply(self, t, rate, f_true=None, post=None):
+        """Measured rates (n, 3) for true mean rates ``rate`` (n, 3) at times ``t``; ``post`` (n, 3): the
+        high band as this sensor samples it (sensors.imu_hf), added after the anti-alias filter."""
         si = self.si
         t = np.ascontiguousarray(t, dtype=np.float64)
         rate = np.ascontiguousarray(rate, dtype=np.float64)
@@ -171,12 +173,15 @@ class AxisGroupErrors:
             out = np.empty_like(rate)
             kern.apply_errors(t, rate, force, self.M, self.nl, G, self.b0, float(si["range"]), lsb,
                               self.t0, self.ds, self.slow, self.t0, self.df, self.fast, white,
-                              np.ascontiguousarray(self.sos), self.zi, out)
+                              np.ascontiguousarray(self.sos), self.zi,
+                              _NO_POST if post is None else np.ascontiguousarray(post, np.float64), out)
             return out
         y = rate @ self.M.T + self.nl * rate * np.abs(rate) / si["range"] + force @ G.T + self.b0
         y += self._grid(self.slow, self.ds, t) + self._grid(self.fast, self.df, t) + white
         if len(self.sos):
             y, self.zi = signal.sosfilt(self.sos, y, axis=0, zi=self.zi)
+        if post is not None:
+            y = y + post
         np.clip(y, -si["range"], si["range"], out=y)
         if lsb > 0:
             y = np.round(y / lsb) * lsb
@@ -194,23 +199,34 @@ class ImuErrorGenerator:
     """Gyro + accelerometer error generators of one IMU for one run."""
 
     def __init__(self, model: ImuErrorModel, seed: int, t0: float, t_end: float, prefix: str = "imu",
-                 backend: str = "numba"):
+                 backend: str = "numba", hf_rate_hz: float = 0.0):
         self.model = model
         kw = dict(seed=seed, prefix=prefix, t0=t0, t_end=t_end, rate_hz=model.rate_hz,
                   decades=model.bias_flicker_decades, per_decade=model.bias_gm_per_decade, backend=backend)
         self.gyro = AxisGroupErrors(model.gyro.si(), "gyro", **kw)
         self.accel = AxisGroupErrors(model.accel.si(), "accel", **kw)
+        self.sampler = None
+        if hf_rate_hz:
+            from .imu_hf import HighBandSampler
+            self.sampler = HighBandSampler(self, hf_rate_hz)
 
-    def apply(self, t, dt, dtheta, dvel):
-        """Noisy (dtheta, dvel) for ideal increments over intervals of length ``dt`` (n,)."""
+    def apply(self, t, dt, dtheta, dvel, hf=None):
+        """Noisy (dtheta, dvel) for ideal increments over intervals of length ``dt`` (n,); ``hf``: the
+        high band's (omega, f) over the same rows, (n, R, 3) each (sensors.imu_hf)."""
         w = dtheta / dt[:, None]
         f = dvel / dt[:, None]
-        yg = self.gyro.apply(t, w, f)
-        ya = self.accel.apply(t, f)
+        pg = pa = None
+        if hf is not None:
+            pg, pa = self.sampler.post(w, f, hf[0], hf[1])
+        yg = self.gyro.apply(t, w, f, post=pg)
+        ya = self.accel.apply(t, f, post=pa)
         return yg * dt[:, None], ya * dt[:, None]
 
     def realisation(self) -> dict:
-        return {"gyro": self.gyro.realisation(), "accel": self.accel.realisation()}
+        out = {"gyro": self.gyro.realisation(), "accel": self.accel.realisation()}
+        if self.sampler is not None:
+            out["high_band"] = self.sampler.summary()
+        return out
 
 
 def _imu_table(t, dt, dth, dv):
@@ -224,17 +240,21 @@ def _imu_table(t, dt, dth, dv):
 
 
 def synthesize_imu(truth, model: ImuErrorModel, seed: int, *, chunk: int = CHUNK, prefix: str = "imu",
-                   ideal: bool = False, return_info: bool = False):
+                   ideal: bool = False, return_info: bool = False, hf: dict | None = None):
     """Ideal + noisy IMU table from a truth table in one chunked pass (bounded memory).
 
     ``ideal=True`` skips the errors (the noise-free table through the same path).
+    ``hf``: the twin's navcore 'truth_hf' table (the weld / vibration motion above the truth's band); the
+    sensor samples it through its bandwidth and range (sensors.imu_hf). Ignored with ``ideal=True``.
     Returns the 'imu' table dict (and, with ``return_info``, the per-run error realisation).
     """
     from .imu import _columns, ideal_increments, interval_lengths
 
     t = np.asarray(truth["time_s"], dtype=np.float64)
     n = len(t)
-    gen = None if ideal else ImuErrorGenerator(model, seed, float(t[0]), float(t[-1]), prefix)
+    hfv = None if (ideal or hf is None) else _hf_view(hf, t)
+    gen = None if ideal else ImuErrorGenerator(model, seed, float(t[0]), float(t[-1]), prefix,
+                                               hf_rate_hz=0.0 if hfv is None else hfv.rate_hz)
     cols = _columns(truth)
     dth = np.empty((n, 3))
     dv = np.empty((n, 3))
@@ -244,7 +264,7 @@ def synthesize_imu(truth, model: ImuErrorModel, seed: int, *, chunk: int = CHUNK
         if gen is not None:
             d = interval_lengths(t[max(i0 - 1, 0):i1])
             d = d[1:] if i0 > 0 else d
-            a, b = gen.apply(t[i0:i1], d, a, b)
+            a, b = gen.apply(t[i0:i1], d, a, b, hf=None if hfv is None else hfv.rows(i0, i1))
         dth[i0:i1] = a
         dv[i0:i1] = b
     dt = interval_lengths(t)
@@ -252,6 +272,11 @@ def synthesize_imu(truth, model: ImuErrorModel, seed: int, *, chunk: int = CHUNK
     if return_info:
         return out, ({} if gen is None else gen.realisation())
     return out
+
+
+def _hf_view(hf, t):
+    from .imu_hf import HighBandView
+    return HighBandView(hf, t)
 
 
 def apply_imu_errors(ideal: dict, model: ImuErrorModel, seed: int, *, chunk: int = CHUNK, prefix: str = "imu",

@@ -157,10 +157,12 @@ def _units(name):
     return {c.name: c.unit for c in t.columns}
 
 
-def simulate_logs(truth: dict, cfg: dict | None, seed: int, twin_slips: dict | None = None) -> tuple[dict, dict]:
+def simulate_logs(truth: dict, cfg: dict | None, seed: int, twin_slips: dict | None = None,
+                  hf: dict | None = None) -> tuple[dict, dict]:
     """All log tables (dict name -> table) and the meta.json content, without writing.
 
     ``twin_slips``: the twin's slip labels (navcore 'slips'), merged into the odometer labels.
+    ``hf``: the twin's 'truth_hf' table (motion above the truth's band), sampled by the IMU (sensors.imu_hf).
     """
     from . import adc as adcmod
     from .imu import ideal_increments, interval_lengths
@@ -199,7 +201,7 @@ def simulate_logs(truth: dict, cfg: dict | None, seed: int, twin_slips: dict | N
         raw_on = False
         raw_note = (f"raw ADC log skipped: the truth starts with only {n_static} static samples "
                     "(the seed's zero offset needs a static segment); set sensors.raw_adc: true to require it")
-    imu, realisation = synthesize_imu(truth, model, seed, return_info=True)
+    imu, realisation = synthesize_imu(truth, model, seed, return_info=True, hf=hf)
     tables = {}
     meta_imu = {"calibration": "sensor digital output (turn-on bias included)"}
     static_ref = None
@@ -285,12 +287,16 @@ def _empty_markers():
              "sigma_h_m": np.zeros(0), "sigma_v_m": np.zeros(0)}, {"n_markers": 0})
 
 
-def write_logs(truth: dict, cfg: dict, seed: int, out_dir: Path, meta: dict) -> dict:
-    """Simulate every sensor and write out_dir/logs/* (see the module docstring); returns meta.json's dict."""
+def write_logs(truth: dict, cfg: dict, seed: int, out_dir: Path, meta: dict, hf: dict | None = None) -> dict:
+    """Simulate every sensor and write out_dir/logs/* (see the module docstring); returns meta.json's dict.
+
+    ``hf``: the run's 'truth_hf' table; None: out_dir/truth_hf.parquet when it exists (else none)."""
     out_dir = Path(out_dir)
     twin_labels = out_dir / "labels" / "slips.parquet"
     twin_slips = schema.read_table(twin_labels, "slips") if twin_labels.exists() else None
-    tables, m = simulate_logs(truth, cfg, seed, twin_slips=twin_slips)
+    if hf is None and (out_dir / "truth_hf.parquet").exists():
+        hf = schema.read_table(out_dir / "truth_hf.parquet", "truth_hf")
+    tables, m = simulate_logs(truth, cfg, seed, twin_slips=twin_slips, hf=hf)
     m = {**{k: v for k, v in (meta or {}).items() if k not in m}, **m}
     logs = out_dir / "logs"
     small = {k: m.get(k) for k in ("scenario", "seed") if k in m}

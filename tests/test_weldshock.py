@@ -123,11 +123,12 @@ def weld_pipe(tmp_path_factory):
     return d / "built"
 
 
-def _sim(pipe_dir, on, seed=3, v=2.0, t_max=7.0):
+def _sim(pipe_dir, on, seed=3, v=2.0, t_max=7.0, hf=0.0):
     from twin.run import open_pipeline, simulate
 
     pipe = open_pipeline(pipe_dir)
-    return simulate(pipe, load_pig("default"), TwinConfig(max_time_s=t_max, weld_response=on, vibration=on),
+    return simulate(pipe, load_pig("default"), TwinConfig(max_time_s=t_max, weld_response=on, vibration=on,
+                                                          imu_hf_rate_hz=hf),
                     DriveConfig(profile=((0.0, v),), static_s=1.0, launch_accel_mps2=2.0), seed)
 
 
@@ -161,12 +162,59 @@ def test_truth_with_the_model_integrates_back_and_labels_each_cup(weld_pipe):
     assert np.all(wc0["peak_f_mps2"] == 0) and np.array_equal(wc0["peak_f_raw_mps2"], wc["peak_f_raw_mps2"])
 
 
+def test_high_band_table_is_the_model_above_the_truths_band(weld_pipe):
+    """truth_hf (2 kHz) + what the truth got = the model's response up to 800 Hz minus its part below the
+    truth cutoff, crossing by crossing (summed where the windows overlap); the truth and its pose are the
+    same with and without the table; the vibration's high band has its power above the truth's band."""
+    from twin import weldshock as ws
+
+    _r, a, *_rest, da = _sim(weld_pipe, 1, t_max=5.0)
+    _r, b, *_rest, db = _sim(weld_pipe, 1, t_max=5.0, hf=2000.0)
+    for k in a:
+        assert np.array_equal(np.asarray(a[k]), np.asarray(b[k])), k
+    assert da["truth_hf"] is None
+    hf = db["truth_hf"]
+    F = np.c_[[hf[f"f_hf_{x}_mps2"] for x in "xyz"]].T
+    assert np.array_equal(hf["time_s"], np.arange(len(F)) / 2000.0) and hf["time_s"][-1] == b["time_s"][-1]
+    # welds alone: rebuild the target crossing by crossing on the 2 kHz grid
+    _r, w, *_rest, dw = _run_welds_only(weld_pipe)
+    Fw = np.c_[[dw["truth_hf"][f"f_hf_{x}_mps2"] for x in "xyz"]].T
+    target = np.zeros_like(Fw)
+    got = Fw.copy()
+    for tt, a_raw, a_add in dw["weld_fine"]:
+        full = ws._lp(a_raw, 4000.0, 800.0) - ws._lp(ws._lp(a_raw, 4000.0, 80.0), 4000.0, 10.0)
+        j0 = int(round(tt[0] * 2000.0))
+        n = min(len(full[::2]), len(Fw) - j0)
+        target[j0:j0 + n] += full[::2][:n]
+        got[j0:j0 + n] += a_add[::2][:n]
+    assert len(dw["weld_fine"]) >= 3
+    assert np.abs(got - target).max() < 1e-9 * np.abs(target).max()
+    assert np.abs(Fw).max() > 1.0                    # the beads' onsets: m/s^2 above 80 Hz at 2 m/s
+    # vibration on top: the table's power sits above the truth's 80 Hz band
+    fz = F[:, 2] - Fw[:, 2]
+    f, p = signal_welch(fz, 2000.0)
+    assert p[f < 50].sum() < 0.02 * p[f > 80].sum()
+
+
+def _run_welds_only(pipe_dir, seed=3, v=2.0, t_max=5.0):
+    from twin.run import open_pipeline, simulate
+
+    return simulate(open_pipeline(pipe_dir), load_pig("default"),
+                    TwinConfig(max_time_s=t_max, weld_response=1, vibration=0, imu_hf_rate_hz=2000.0),
+                    DriveConfig(profile=((0.0, v),), static_s=1.0, launch_accel_mps2=2.0), seed)
+
+
+def signal_welch(x, fs):
+    from scipy.signal import welch
+    return welch(x, fs=fs, nperseg=1024)
+
+
 def test_model_off_is_the_old_code_path_bit_for_bit(weld_pipe, monkeypatch):
     import twin.truth as tt
 
     _r, a, *_ = _sim(weld_pipe, 0, t_max=4.0)
     monkeypatch.setattr(tt, "_added_motion",
-                        lambda t, *args, **kw: (np.zeros((len(t), 3)), np.zeros((len(t), 3)), None, []))
+                        lambda t, *args, **kw: (np.zeros((len(t), 3)), np.zeros((len(t), 3)), None, [], None))
     _r, b, *_ = _sim(weld_pipe, 0, t_max=4.0)
     for k in a:
         assert np.array_equal(np.asarray(a[k]), np.asarray(b[k])), k

@@ -53,6 +53,13 @@ class TwinConfig:
     #                                        (twin/weldshock.py, parameters in the pig config); 0: off (released
     #                                        scenarios before issue 15: their truth and logs unchanged)
     vibration: int = 0                     # 1: add broadband cup-wall vibration (wall roughness under the cups)
+    imu_hf_rate_hz: float = 0.0            # > 0: also write truth_hf.parquet, the part of the weld / vibration motion
+    #                                        above the truth's band (0.4 x sensor_rate_hz) up to 0.4 x this rate, as
+    #                                        body-frame rate and specific force at the IMU point sampled at this rate
+    #                                        (an integer multiple of sensor_rate_hz dividing 8 x the physics rate), so the
+    #                                        IMU model sees it through its bandwidth, range and sampling (aliasing,
+    #                                        saturation inside a sample; sensors/imu_hf.py); 0: off (scenarios before
+    #                                        this field: truth and logs unchanged)
 
 
 @dataclass(frozen=True)

@@ -200,7 +200,8 @@ def _added_motion(t, q_f, ts, arc, speed, sq, cl, pig, cfg, bore_in, seed):
     """Weld-crossing response and cup-wall vibration at the physics rate (twin/weldshock.py).
 
     Returns ((N, 3) IMU-point displacement, (N, 3) rotation vector) in body axes (zero when both are off),
-    the weld-crossing labels and the per-weld fine-grid accelerations. The labels are made for every run
+    the weld-crossing labels, the per-weld fine-grid accelerations and the high band for truth_hf
+    (``weldshock.HighBand``; None unless ``cfg.imu_hf_rate_hz``). The labels are made for every run
     with welds (their times, arclengths and the model's full-bandwidth peak); ``peak_f_mps2`` (what was
     added to the truth) is 0 with ``weld_response`` off."""
     from navcore.seeds import stream
@@ -212,6 +213,9 @@ def _added_motion(t, q_f, ts, arc, speed, sq, cl, pig, cfg, bore_in, seed):
     ch = np.zeros((N, 4))
     run = np.maximum.accumulate(arc)
     crossings, fine = None, []
+    hf = None
+    if cfg.imu_hf_rate_hz and (cfg.weld_response or cfg.vibration):
+        hf = ws.HighBand.zeros(cfg.imu_hf_rate_hz, float(ts[-1]))
     wl = cl.welds
     if len(wl["s_m"]) and cl.spec.welds is not None and cl.spec.welds.bead_height_m > 0:
         def up_b(tq):
@@ -220,18 +224,22 @@ def _added_motion(t, q_f, ts, arc, speed, sq, cl, pig, cfg, bore_in, seed):
             return _rotate(quat_conj(qq), np.array([0.0, 0.0, 1.0]))
         ch_w, crossings, fine, _md = ws.weld_response(
             t, ts, run, speed, up_b, wl, cl.spec.welds.width_m, pig, bore_in, cfg,
-            stream(seed, "twin.weld_shock"), r_imu)
+            stream(seed, "twin.weld_shock"), r_imu, hf=hf if cfg.weld_response else None)
         if cfg.weld_response:
             ch += ch_w
         else:
             crossings["peak_f_mps2"] = np.zeros(len(crossings["time_s"]))
     if cfg.vibration:
-        ch += ws.vibration_response(t, np.interp(t, ts, run), pig, bore_in, cfg, stream(seed, "twin.vibration"), r_imu)
+        keep = {}
+        ch += ws.vibration_response(t, np.interp(t, ts, run), pig, bore_in, cfg, stream(seed, "twin.vibration"), r_imu,
+                                    keep=keep)
+        if hf is not None:
+            ws.vibration_high_band(hf, ts, run, pig, bore_in, cfg, r_imu, keep["profile"])
     if cfg.weld_response or cfg.vibration:
         # below the truth cutoff the pose stays the physics engine's (its rigid pig already rides over the beads)
         ch -= _lowpass(ch, 1.0 / cfg.physics_dt_s, cfg.truth_cutoff_hz)
     disp, rot = ws.to_pose(ch, r_imu)
-    return disp, rot, crossings, fine
+    return disp, rot, crossings, fine, hf
 
 
 def _small_rotation_quat(rot):
@@ -299,7 +307,7 @@ def make_truth(res: RunResult, cl, pig: PigConfig, cfg: TwinConfig, bore_in: flo
     # displacement / rotation goes into the physics-rate pose, and the splines' exact derivatives give the
     # rates and specific force that go with it
     speed0 = np.einsum("ij,ij->i", vel, Cn[:, :, 0])
-    disp, rot, crossings, fine = _added_motion(t, q_f, ts, arc, speed0, sq, cl, pig, cfg, bore_in, seed)
+    disp, rot, crossings, fine, hf = _added_motion(t, q_f, ts, arc, speed0, sq, cl, pig, cfg, bore_in, seed)
     if cfg.weld_response or cfg.vibration:
         qfn = q_f / np.linalg.norm(q_f, axis=1, keepdims=True)
         p_f = p_f + _rotate(qfn, disp)
@@ -457,8 +465,19 @@ def make_truth(res: RunResult, cl, pig: PigConfig, cfg: TwinConfig, bore_in: flo
                        "value": float(x[4]), "detail": f"{x[6]} {i}: slip distance {x[4]:.3f} m"})
     diag = {"t_phys": t, "dist_phys": dist, "rolled_phys": rolled, "s_wheel_phys": s_w, "gap_phys": gap,
             "contact_phys": contact, "weld_crossings": crossings, "weld_fine": fine,
+            "truth_hf": None if hf is None else hf_table(hf),
             "added_disp_b": disp, "added_rot_b": rot}
     return truth, events, slips, diag
+
+
+def hf_table(hf) -> dict:
+    """navcore 'truth_hf' table of a ``weldshock.HighBand``."""
+    out = {"time_s": np.arange(len(hf.f)) / hf.rate_hz}
+    for i, a in enumerate("xyz"):
+        out[f"omega_hf_{a}_radps"] = hf.omega[:, i]
+    for i, a in enumerate("xyz"):
+        out[f"f_hf_{a}_mps2"] = hf.f[:, i]
+    return out
 
 
 def events_table(events: list[dict]) -> dict:

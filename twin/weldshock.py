@@ -58,6 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 
 RESPONSE_BAND_FRAC = 0.4        # band limit of the added motion, fraction of the truth rate
+HF_BAND_FRAC = 0.4              # band limit of the high-band table (truth_hf), fraction of its rate
 FINE_FACTOR = 8                 # weld windows are evaluated at this multiple of the physics rate
 KAPPA1 = 0.1                    # cycles/m, corner below which the roughness profile is flat (stationary)
 
@@ -153,12 +154,13 @@ def _imu_accel(ch, r_imu):
     return np.stack([np.zeros(len(ch)), ch[:, 2], ch[:, 0]], -1) + np.cross(th, r_imu)
 
 
-def weld_response(t, arc_t, arc, speed, up_b, welds, width, pig, bore_in, cfg, rng, r_imu):
+def weld_response(t, arc_t, arc, speed, up_b, welds, width, pig, bore_in, cfg, rng, r_imu, hf=None):
     """Physics-rate body motion of every weld crossing plus the crossing labels.
 
     t: physics times; arc_t, arc: the IMU point's arclength track (monotone, sensor rate); speed at
     arc_t; up_b(t) -> (n, 3) body-frame up direction; welds: cl.welds columns (s_m, bead_height_m);
-    r_imu: IMU point from the axis centre (body axes)."""
+    r_imu: IMU point from the axis centre (body axes); hf: a ``HighBand`` to add the crossings' part above the
+    truth's band to (None: not made)."""
     md = modes(pig, bore_in)
     fs = 1.0 / cfg.physics_dt_s
     f_band = RESPONSE_BAND_FRAC * cfg.sensor_rate_hz
@@ -208,6 +210,8 @@ def weld_response(t, arc_t, arc, speed, up_b, welds, width, pig, bore_in, cfg, r
         a_bl = _lp(a_raw, fine_fs, f_band)
         a_add = a_bl - _lp(a_bl, fine_fs, cfg.truth_cutoff_hz)
         fine.append((tt, a_raw, a_add))
+        if hf is not None:
+            _weld_high_band(hf, tt, a_raw, _channels(tt, kinks, e_yz, md, 1), fine_fs, f_band)
         for cup, (tk, _sl) in kinks.items():
             other = [k[0][0] for c2, k in kinks.items() if c2 != cup and k[0][0] > tk[0]]
             t_end = min([tk[3] + 0.25] + [o - 1e-3 for o in other])
@@ -268,14 +272,17 @@ def _sdof_foh(x_in, dt, w, zeta):
     return lfilter(bd, ad, x_in, axis=0)
 
 
-def vibration_response(t, s_imu, pig, bore_in, cfg, rng, r_imu):
-    """Physics-rate (N, 4) heave/pitch/sway/yaw of the broadband cup-wall vibration."""
+def vibration_response(t, s_imu, pig, bore_in, cfg, rng, r_imu, keep=None):
+    """Physics-rate (N, 4) heave/pitch/sway/yaw of the broadband cup-wall vibration (``keep``: a dict that
+    gets the wall profile under 'profile', for ``vibration_high_band``)."""
     md = modes(pig, bore_in)
     x_imu = float(r_imu[0])
     a = md.a
     s_f = s_imu + (a - x_imu)
     s_r = s_imu - (a + x_imu)
     s_grid, prof = roughness_profile(min(s_r.min(), s_f.min()) - 0.01, max(s_r.max(), s_f.max()) + 0.01, pig, rng)
+    if keep is not None:
+        keep["profile"] = (s_grid, prof)
     uf = np.stack([np.interp(s_f, s_grid, prof[:, k]) for k in range(2)], -1)
     ur = np.stack([np.interp(s_r, s_grid, prof[:, k]) for k in range(2)], -1)
     # the record starts at rest with the wall under the cups: remove the initial offset of the input
@@ -295,3 +302,104 @@ def to_pose(ch, r_imu):
     rot = np.stack([np.zeros(len(ch)), ch[:, 1], ch[:, 3]], -1)
     disp = np.stack([np.zeros(len(ch)), ch[:, 2], ch[:, 0]], -1) + np.cross(rot, r_imu)
     return disp, rot
+
+
+# ----------------------------------------------------------------------------- high band (truth_hf)
+@dataclass
+class HighBand:
+    """The part of the added motion between the truth's band (RESPONSE_BAND_FRAC x the truth rate) and
+    HF_BAND_FRAC x ``rate_hz``: body-frame angular rate ``omega`` and specific force ``f`` at the IMU point,
+    (N, 3) on the grid t_j = j / rate_hz (j = 0 .. N - 1, the truth's time base).
+
+    Why a separate table: the truth at the sensor rate can only carry what is below its Nyquist frequency,
+    and its pose must integrate exactly; a real IMU sees the shock's full spectrum through its own bandwidth
+    and sampling. The high band integrates to micrometres and microradians of pose (a 10 m/s^2 component at
+    100 Hz moves the IMU by 25 um), which the pose leaves out; the rotation's effect on the gravity
+    reaction (omega_hf integrated x f_b, below 1e-3 m/s^2) is left out of ``f``."""
+    rate_hz: float
+    omega: np.ndarray
+    f: np.ndarray
+
+    @classmethod
+    def zeros(cls, rate_hz, t_end):
+        n = int(math.floor(t_end * rate_hz + 1e-9)) + 1
+        return cls(float(rate_hz), np.zeros((n, 3)), np.zeros((n, 3)))
+
+
+def hf_rate_problem(cfg) -> str | None:
+    """Why ``cfg.imu_hf_rate_hz`` cannot be used (None: it can)."""
+    r = float(cfg.imu_hf_rate_hz)
+    fine = FINE_FACTOR / cfg.physics_dt_s
+    k = r / cfg.sensor_rate_hz
+    d = fine / r if r > 0 else 0.0
+    if r < 0:
+        return f"must be >= 0 (0 = off), got {r:g}"
+    if abs(k - round(k)) > 1e-9 * k or round(k) < 2:
+        return f"must be an integer multiple (>= 2) of twin.sensor_rate_hz ({cfg.sensor_rate_hz:g} Hz), got {r:g}"
+    if abs(d - round(d)) > 1e-9 * d or round(d) < 1:
+        return f"must divide {FINE_FACTOR} x the physics rate ({fine:g} Hz), got {r:g}"
+    return None
+
+
+def _band(y, fs, f_lo, f_hi):
+    """Zero-phase band between the truth's band limit and the high band's limit: lp(f_hi) - lp(f_lo)."""
+    return _lp(y, fs, f_hi) - _lp(y, fs, f_lo)
+
+
+def _weld_high_band(hf: HighBand, tt, a_raw, v_ch, fine_fs, f_band):
+    """Add one weld window's high band (fine grid tt, raw IMU acceleration, channel velocities) to ``hf``."""
+    f_hi = HF_BAND_FRAC * hf.rate_hz
+    step = int(round(fine_fs / hf.rate_hz))
+    a = _band(a_raw, fine_fs, f_band, f_hi)[::step]
+    om = np.stack([np.zeros(len(v_ch)), v_ch[:, 1], v_ch[:, 3]], -1)
+    w = _band(om, fine_fs, f_band, f_hi)[::step]
+    j0 = int(round(tt[0] * hf.rate_hz))
+    j1 = min(len(hf.f), j0 + len(a))
+    hf.f[j0:j1] += a[: j1 - j0]
+    hf.omega[j0:j1] += w[: j1 - j0]
+
+
+def _tf_foh(num, den, dt):
+    from scipy.signal import cont2discrete
+    bd, ad, _ = cont2discrete((num, den), dt, method="foh")
+    return np.ravel(bd), ad
+
+
+def vibration_high_band(hf: HighBand, ts, s_truth, pig, bore_in, cfg, r_imu, profile):
+    """Add the cup-wall vibration's high band to ``hf``: the same wall profile as ``vibration_response``
+    (``profile`` = its (s grid, (n, 2) y/z profile)) sampled under each cup on the high band's grid, the
+    four oscillators' displacement and velocity by exact first-order-hold discretisation, and their
+    acceleration x'' = w^2 (u - x) + 2 zeta w (u' - x') (u' the input's slope, central differences)."""
+    from scipy.signal import lfilter
+
+    md = modes(pig, bore_in)
+    x_imu = float(r_imu[0])
+    a = md.a
+    dt = 1.0 / hf.rate_hz
+    th = np.arange(len(hf.f)) * dt
+    s_imu = np.interp(th, ts, s_truth)
+    s_grid, prof = profile
+    s_f = np.clip(s_imu + (a - x_imu), s_grid[0], s_grid[-1])
+    s_r = np.clip(s_imu - (a + x_imu), s_grid[0], s_grid[-1])
+    uf = np.stack([np.interp(s_f, s_grid, prof[:, k]) for k in range(2)], -1)
+    ur = np.stack([np.interp(s_r, s_grid, prof[:, k]) for k in range(2)], -1)
+    uf -= uf[0]
+    ur -= ur[0]
+    inputs = (0.5 * (uf[:, 1] + ur[:, 1]), -(uf[:, 1] - ur[:, 1]) / (2 * a),
+              0.5 * (uf[:, 0] + ur[:, 0]), (uf[:, 0] - ur[:, 0]) / (2 * a))
+    acc = np.zeros((len(th), 4))
+    vel = np.zeros((len(th), 4))
+    for c, u in enumerate(inputs):
+        w, z = (md.w_heave, md.z_heave) if c in (0, 2) else (md.w_pitch, md.z_pitch)
+        den = [1.0, 2 * z * w, w * w]
+        bx, ax = _tf_foh([2 * z * w, w * w], den, dt)
+        bv, av = _tf_foh([2 * z * w, w * w, 0.0], den, dt)
+        x = lfilter(bx, ax, u)
+        v = lfilter(bv, av, u)
+        acc[:, c] = w * w * (u - x) + 2 * z * w * (np.gradient(u, dt) - v)
+        vel[:, c] = v
+    f_band = RESPONSE_BAND_FRAC * cfg.sensor_rate_hz
+    f_hi = HF_BAND_FRAC * hf.rate_hz
+    hf.f += _band(_imu_accel(acc, r_imu), hf.rate_hz, f_band, f_hi)
+    om = np.stack([np.zeros(len(th)), vel[:, 1], vel[:, 3]], -1)
+    hf.omega += _band(om, hf.rate_hz, f_band, f_hi)
