@@ -10,8 +10,8 @@ gnss-ins-sim ~10,000 samples/s as measured on the same kind of machine (from the
 
 Issue 15, in the same run (``--twin-s 0`` skips it): one pybullet run of ``--twin-s`` simulated seconds at
 2 m/s on hilly-10km-v1 (welds every 12 m; hilly-10km-markers-v3's pig, twin settings and seed), its
-truth made with the weld-shock + vibration model off and on (``twin.truth.make_truth``, interleaved,
-best of 2), and on both truths: IMU synthesis (ideal + noisy, every preset above) and the whole sensor
+truth made with the weld-shock + vibration model off, on, and on with the high band (truth_hf at 2 kHz,
+as hilly-10km-markers-v4) (``twin.truth.make_truth``, interleaved, best of 2), and on the three truths: IMU synthesis (ideal + noisy, every preset above) and the whole sensor
 logs (``sensors.logs.simulate_logs``, the scenario's sensors: adis16465-like, markers). The physics
 loop does not read the switches (the model is added in make_truth), so the twin's real-time factor on
 vs off is simulated s / (physics + truth + logs) with the same physics time.
@@ -147,44 +147,48 @@ def twin_model_ab(sim_s, repeat):
     drive = replace(sc.drive, stops=())
     on = replace(sc.twin, max_time_s=float(sim_s), weld_response=1, vibration=1)
     off = replace(on, weld_response=0, vibration=0)
+    hfon = replace(on, imu_hf_rate_hz=2000.0)     # + the high band (truth_hf at 2 kHz, hilly-10km-markers-v4)
     pipe = open_pipeline(sc.pipeline)
     load0 = os.getloadavg()
     t0 = time.perf_counter()
     res = run_twin(pipe, sc.pig, on, drive, sc.seed)
     phys = time.perf_counter() - t0
-    truths, t_truth = {}, {"model off": [], "model on": []}
-    for _ in range(2):                        # interleaved: a drift of the machine's load hits both
-        for label, cfg in (("model off", off), ("model on", on)):
+    truths, hfs, t_truth = {}, {}, {"model off": [], "model on": [], "model on + high band": []}
+    for _ in range(2):                        # interleaved: a drift of the machine's load hits all three
+        for label, cfg in (("model off", off), ("model on", on), ("model on + high band", hfon)):
             t1 = time.perf_counter()
-            tr = make_truth(res, pipe.cl, sc.pig, cfg, pipe.bore_inscribed_m, seed=sc.seed)[0]
+            tr, _ev, _sl, dg = make_truth(res, pipe.cl, sc.pig, cfg, pipe.bore_inscribed_m, seed=sc.seed)
             t_truth[label].append(time.perf_counter() - t1)
-            truths[label] = tr
+            truths[label], hfs[label] = tr, dg.get("truth_hf")
     sens = sensor_section(sc)
     out = {"sim_s": float(truths["model on"]["time_s"][-1]), "physics_wall_s": phys, "load_average_start": load0,
            "samples": int(len(truths["model on"]["time_s"])), "cases": {}}
     for label, tr in truths.items():
         n = len(tr["time_s"])
         c = {"truth_wall_s": min(t_truth[label])}
+        hf = hfs[label]
         for name in ("yang2012-mems", "icm20602-like", "adis16465-like", "stim300-like"):
             model = imu_preset(name)
-            sec = timed(lambda: synthesize_imu(tr, model, 1), max(repeat, 3))
+            sec = timed(lambda: synthesize_imu(tr, model, 1, hf=hf), max(repeat, 3))
             c[f"imu_samples_per_s {name}"] = n / sec
-        c["logs_wall_s"] = timed(lambda: simulate_logs(tr, sens, sc.seed), 2)
+        c["logs_wall_s"] = timed(lambda: simulate_logs(tr, sens, sc.seed, hf=hf), 2)
         c["command_wall_s"] = phys + c["truth_wall_s"] + c["logs_wall_s"]
         c["rtf"] = out["sim_s"] / c["command_wall_s"]
         out["cases"][label] = c
     out["load_average_end"] = os.getloadavg()
-    a, b = out["cases"]["model off"], out["cases"]["model on"]
+    a, b, h = out["cases"]["model off"], out["cases"]["model on"], out["cases"]["model on + high band"]
     out["rtf_on_over_off"] = b["rtf"] / a["rtf"]
-    out["imu_target_met_model_on"] = min(v for k, v in b.items() if k.startswith("imu_samples_per_s")) >= 1e6
+    out["rtf_high_band_over_off"] = h["rtf"] / a["rtf"]
+    out["imu_target_met_model_on"] = min(v for k, v in {**b, **h}.items() if k.startswith("imu_samples_per_s")) >= 1e6
     print(f"\nissue 15: model off vs on, one pybullet run of {out['sim_s']:.0f} s at 2 m/s on hilly-10km-v1 "
           f"({out['samples']} samples; physics {phys:.1f} s wall), load {load0[0]:.2f} -> {out['load_average_end'][0]:.2f}")
-    print(f"{'':34s} {'model off':>12s} {'model on':>12s} {'on / off':>9s}")
+    print(f"{'':34s} {'model off':>12s} {'model on':>12s} {'on / off':>9s} {'+ high band':>12s} {'/ off':>7s}")
     for k in a:
-        print(f"{k:34s} {a[k]:12.4g} {b[k]:12.4g} {b[k] / a[k]:9.3f}")
+        print(f"{k:34s} {a[k]:12.4g} {b[k]:12.4g} {b[k] / a[k]:9.3f} {h[k]:12.4g} {h[k] / a[k]:7.3f}")
     print(f"IMU synthesis >= 1,000,000 samples/s with the model on: "
-          f"{'MET' if out['imu_target_met_model_on'] else 'NOT MET'}; twin RTF on / off {out['rtf_on_over_off']:.3f} "
-          f"({'within' if abs(out['rtf_on_over_off'] - 1) <= 0.10 else 'NOT within'} 10 %)")
+          f"{'MET' if out['imu_target_met_model_on'] else 'NOT MET'}; twin RTF on / off {out['rtf_on_over_off']:.3f}, "
+          f"with the high band / off {out['rtf_high_band_over_off']:.3f} "
+          f"({'within' if max(abs(out['rtf_on_over_off'] - 1), abs(out['rtf_high_band_over_off'] - 1)) <= 0.10 else 'NOT within'} 10 %)")
     return out
 
 

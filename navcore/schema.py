@@ -37,7 +37,7 @@ _META_EXTRA = b"pigtwin.meta"
 @dataclass(frozen=True)
 class Column:
     name: str
-    dtype: str          # 'float64' | 'int64' | 'bool' | 'string'
+    dtype: str          # 'float64' | 'float32' (stored so; read back as float64) | 'int64' | 'bool' | 'string'
     unit: str
     description: str
     finite: bool = True  # NaN / inf refused (floats only)
@@ -70,8 +70,8 @@ def _i(name, unit, desc):
     return Column(name, "int64", unit, desc)
 
 
-def _vec(prefix, unit, desc, axes=("x", "y", "z"), suffix=""):
-    return tuple(_f(f"{prefix}_{a}{suffix}", unit, f"{desc} ({a})") for a in axes)
+def _vec(prefix, unit, desc, axes=("x", "y", "z"), suffix="", dtype="float64"):
+    return tuple(Column(f"{prefix}_{a}{suffix}", dtype, unit, f"{desc} ({a})") for a in axes)
 
 
 TIME = _f("time_s", "s", "time since the start of the log")
@@ -252,8 +252,9 @@ WELD_CROSSINGS = _register(Table(
 TRUTH_HF = _register(Table(
     "truth_hf",
     (TIME, *_vec("omega_hf", "rad/s", "body-frame angular rate of the pig's weld / vibration motion above the "
-                 "truth's band", suffix="_radps"),
-     *_vec("f_hf", "m/s^2", "body-frame specific force at the IMU point of the same motion", suffix="_mps2")),
+                 "truth's band", suffix="_radps", dtype="float32"),
+     *_vec("f_hf", "m/s^2", "body-frame specific force at the IMU point of the same motion", suffix="_mps2",
+           dtype="float32")),
     "The weld-crossing and cup-wall vibration motion between 0.4 x the truth rate and 0.4 x this table's rate "
     "(twin.imu_hf_rate_hz; twin/weldshock.py HighBand), on the grid time_s = j / rate from the truth's t = 0: "
     "what the truth at the sensor rate cannot carry, for the IMU model's bandwidth, range and sampling "
@@ -345,7 +346,7 @@ def _json_default(o):
 # ----------------------------------------------------------------------------- validation
 def _kind_ok(dtype: str, arr: np.ndarray) -> bool:
     k = arr.dtype.kind
-    if dtype == "float64":
+    if dtype in ("float64", "float32"):
         return k == "f"
     if dtype == "int64":
         return k in "iu"
@@ -373,7 +374,7 @@ def _validate(path, table: Table, data: Mapping[str, np.ndarray]) -> None:
         arr = np.asarray(data[col.name])
         if not _kind_ok(col.dtype, arr):
             raise InputError(f"wrong dtype {arr.dtype}, expected {col.dtype} [{col.unit}]", path=path, field=col.name)
-        if col.dtype == "float64" and col.finite:
+        if col.dtype in ("float64", "float32") and col.finite:
             bad = ~np.isfinite(arr)
             if bad.any():
                 raise InputError("NaN or inf where a finite value is required", path=path, field=col.name,
@@ -414,6 +415,8 @@ def write_table(path, table_name: str, data, metadata: dict | None = None) -> Pa
             spec = None
         if spec is not None and spec.dtype == "float64":
             arr = arr.astype(np.float64, copy=False)
+        elif spec is not None and spec.dtype == "float32":
+            arr = arr.astype(np.float32)
         elif spec is not None and spec.dtype == "int64":
             arr = arr.astype(np.int64, copy=False)
         elif arr.dtype.kind in "OUT":
@@ -464,6 +467,8 @@ def read_table(path, table_name: str | None = None, *, validate: bool = True) ->
             raise InputError("null values", path=path, field=cname,
                              row=int(np.argmax(np.asarray(col.is_null()))))
         out[cname] = col.to_numpy(zero_copy_only=False)
+        if out[cname].dtype == np.float32:
+            out[cname] = out[cname].astype(np.float64)   # float32 columns are a storage format only
     if validate:
         _validate(path, TABLES[name], out)
     return out

@@ -212,12 +212,12 @@ class ImuErrorGenerator:
 
     def apply(self, t, dt, dtheta, dvel, hf=None):
         """Noisy (dtheta, dvel) for ideal increments over intervals of length ``dt`` (n,); ``hf``: the
-        high band's (omega, f) over the same rows, (n, R, 3) each (sensors.imu_hf)."""
+        high band over the same rows (sensors.imu_hf.HighBandView.rows)."""
         w = dtheta / dt[:, None]
         f = dvel / dt[:, None]
         pg = pa = None
         if hf is not None:
-            pg, pa = self.sampler.post(w, f, hf[0], hf[1])
+            pg, pa = self.sampler.post(w, f, hf)
         yg = self.gyro.apply(t, w, f, post=pg)
         ya = self.accel.apply(t, f, post=pa)
         return yg * dt[:, None], ya * dt[:, None]

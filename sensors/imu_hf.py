@@ -27,6 +27,8 @@ with no truth_hf table, or an all-zero one, the logs are what they were.
 """
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from scipy import signal
 
@@ -66,10 +68,18 @@ class HighBandView:
         self.rate_hz = rate
         self.R = int(r[0])
         self.j0 = int(idx[0])
-        self.omega = np.stack([np.asarray(hf[f"omega_hf_{a}_radps"], float) for a in "xyz"], -1)
-        self.f = np.stack([np.asarray(hf[f"f_hf_{a}_mps2"], float) for a in "xyz"], -1)
+        # column triples, not stacked: a 10 km run's table is 10^7 rows (a copy would cost more than the sampling)
+        self.omega = tuple(np.ascontiguousarray(hf[f"omega_hf_{a}_radps"], dtype=np.float64) for a in "xyz")
+        self.f = tuple(np.ascontiguousarray(hf[f"f_hf_{a}_mps2"], dtype=np.float64) for a in "xyz")
 
-    def _group(self, x, i0, i1):
+    def rows(self, i0, i1):
+        """The high band of log rows i0..i1-1: a reference into the table (nothing copied)."""
+        return _Rows(self.omega, self.f, self.j0, self.R, int(i0), int(i1))
+
+    def grouped(self, x, i0, i1):
+        """(i1 - i0, R, 3) grid samples of column group ``x`` (self.omega or self.f) per log row (row 0:
+        sample j0, R times): the layout _Group samples, for tests and analysis."""
+        x = np.stack(x, -1)
         R = self.R
         out = np.empty((i1 - i0, R, 3))
         k0 = i0
@@ -81,8 +91,19 @@ class HighBandView:
             out[k0 - i0:] = x[a:a + (i1 - k0) * R].reshape(i1 - k0, R, 3)
         return out
 
-    def rows(self, i0, i1):
-        return self._group(self.omega, i0, i1), self._group(self.f, i0, i1)
+
+def _mul3(v, M):
+    """v @ M.T for (n, 3) v and a 3x3 M without BLAS (its thread start-up dominates at 3 columns)."""
+    return v[:, :1] * M[:, 0] + v[:, 1:2] * M[:, 1] + v[:, 2:] * M[:, 2]
+
+
+class _Rows(NamedTuple):
+    omega: tuple          # (x, y, z) columns of the whole table, (N,) each
+    f: tuple
+    j0: int               # grid index of the log's row 0
+    R: int                # grid samples per log interval
+    i0: int               # log rows i0 .. i1 - 1
+    i1: int
 
 
 class _Group:
@@ -91,31 +112,36 @@ class _Group:
         self.M = np.asarray(M, float)
         self.G = np.asarray(G, float)
         bw = si["bandwidth"]
-        self.sos = None
+        self.sos = np.zeros((0, 6))
         if bw is not None:
             self.sos = signal.butter(2, min(float(bw), 0.45 * rate_hz), fs=rate_hz, output="sos")
-        self.zi = None if self.sos is None else np.zeros((self.sos.shape[0], 2, 3))
-        self.zi_g = None if self.sos is None else np.zeros((self.sos.shape[0], 2, 3))
+        self.integrating = bw is None
+        S = self.sos.shape[0]
+        self.zi = np.zeros((S, 2, 3))
+        self.zi_g = np.zeros((S, 2, 3))
         self.saturated_rows = 0
         self.rows = 0
 
-    def sample(self, e, zi_name="zi"):
-        """(n, R, 3) high-rate samples -> (n, 3) as this sensor logs them (filter + point sample, or mean)."""
-        if self.sos is None:
-            return e.mean(axis=1)
-        n, R, _ = e.shape
-        y, zi = signal.sosfilt(self.sos, e.reshape(n * R, 3), axis=0, zi=getattr(self, zi_name))
-        setattr(self, zi_name, zi)
-        return y.reshape(n, R, 3)[:, -1, :]
+    def _run(self, x, rows, y, rng, zi):
+        from ._kernels import hf_sample
 
-    def post(self, y, e):
-        s = y[:, None, :] + e
-        clipped = np.abs(s) > self.range
-        if clipped.any():
-            e = np.clip(s, -self.range, self.range) - y[:, None, :]
-        self.saturated_rows += int(clipped.any(axis=(1, 2)).sum())
+        out = np.empty((rows.i1 - rows.i0, 3))
+        y = np.ascontiguousarray(y, dtype=np.float64)
+        n_sat = hf_sample(x[0], x[1], x[2], rows.j0, rows.i0, rows.i1, rows.R, y, rng, self.sos, zi, out)
+        return out, n_sat
+
+    def sample(self, x, rows, zi_name="zi"):
+        """The sensor's log of column group ``x`` over ``rows`` without clipping (filter + point sample, or the
+        interval mean), state carried in ``zi_name``: the gyro's g-sensitivity path."""
+        return self._run(x, rows, np.zeros((rows.i1 - rows.i0, 3)), np.inf, getattr(self, zi_name))[0]
+
+    def post(self, y, x, rows):
+        """(n, 3): the high band as logged on top of the interval-mean true rate ``y``: clipped at the range
+        on the instantaneous sum, sampled, then scale factor / misalignment."""
+        out, n_sat = self._run(x, rows, y, self.range, self.zi)
+        self.saturated_rows += int(n_sat)
         self.rows += len(y)
-        return self.sample(e) @ self.M.T
+        return _mul3(out, self.M)
 
 
 class HighBandSampler:
@@ -128,17 +154,18 @@ class HighBandSampler:
         self.accel = _Group(a.si, a.M, a.G, rate_hz)
         self.g_sensitive = bool(np.any(self.gyro.G != 0))
 
-    def post(self, w, f, om_hf, f_hf):
-        """(gyro post, accel post), (n, 3) each, for interval-mean rates w, f and high-band rows (n, R, 3)."""
-        pg = self.gyro.post(w, om_hf)
+    def post(self, w, f, rows):
+        """(gyro post, accel post), (n, 3) each, for interval-mean rates w, f and the high band's ``rows``
+        (HighBandView.rows)."""
+        pg = self.gyro.post(w, rows.omega, rows)
         if self.g_sensitive:
-            pg = pg + self.gyro.sample(f_hf, "zi_g") @ self.gyro.G.T
-        pa = self.accel.post(f, f_hf)
+            pg = pg + _mul3(self.gyro.sample(rows.f, rows, "zi_g"), self.gyro.G)
+        pa = self.accel.post(f, rows.f, rows)
         return pg, pa
 
     def summary(self) -> dict:
         return {"rate_hz": self.rate_hz, "rows": self.gyro.rows,
                 "gyro_rows_saturated_within": self.gyro.saturated_rows,
                 "accel_rows_saturated_within": self.accel.saturated_rows,
-                "gyro_sampling": "integrated" if self.gyro.sos is None else "filtered, point-sampled",
-                "accel_sampling": "integrated" if self.accel.sos is None else "filtered, point-sampled"}
+                "gyro_sampling": "integrated" if self.gyro.integrating else "filtered, point-sampled",
+                "accel_sampling": "integrated" if self.accel.integrating else "filtered, point-sampled"}

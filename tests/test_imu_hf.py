@@ -128,3 +128,57 @@ def test_a_table_off_the_truth_grid_is_refused():
     hf["time_s"] = hf["time_s"] + 0.3 / HF
     with pytest.raises(InputError, match="truth_hf.time_s"):
         synthesize_imu(tr, imu_model_from_cfg("stim300-like", RATE), 7, hf=hf)
+
+
+def test_the_stored_table_gives_the_same_logs_as_the_table_in_memory(tmp_path):
+    """truth_hf.parquet stores the values as float32 and twin.truth.hf_table rounds them so in memory: logs made
+    by `pigtwin run` (table in memory) and by `pigtwin simulate` + sensors (table from the file) are identical."""
+    from navcore import schema
+    from sensors.imu_hf import read_truth_hf
+    from twin.truth import hf_table
+    from twin.weldshock import HighBand
+
+    truth = _truth(2.0)
+    raw = _hf(truth, f_z=lambda t: 3.0 * np.sin(2 * np.pi * 310.0 * t) + 0.1 * np.sin(2 * np.pi * 97.0 * t))
+    band = HighBand(HF, np.c_[[raw[f"omega_hf_{a}_radps"] for a in "xyz"]].T,
+                    np.c_[[raw[f"f_hf_{a}_mps2"] for a in "xyz"]].T)
+    mem = hf_table(band)
+    assert not np.array_equal(mem["f_hf_z_mps2"], raw["f_hf_z_mps2"])      # rounded...
+    assert np.abs(mem["f_hf_z_mps2"] - raw["f_hf_z_mps2"]).max() < 3.1 * 2.0 ** -23 * 2   # ...to float32
+    schema.write_table(tmp_path / "truth_hf.parquet", "truth_hf", mem, metadata={"rate_hz": HF})
+    disk = read_truth_hf(tmp_path / "truth.parquet")
+    assert all(disk[k].dtype == np.float64 and np.array_equal(disk[k], mem[k]) for k in mem)
+    model = imu_model_from_cfg("icm20602-like", RATE)
+    a = synthesize_imu(truth, model, 5, hf=mem)
+    b = synthesize_imu(truth, model, 5, hf=disk)
+    assert all(np.array_equal(a[k], b[k]) for k in a)
+
+
+@pytest.mark.parametrize("bandwidth", [40.0, None])
+def test_the_fused_kernel_is_the_numpy_reference(bandwidth):
+    """sensors._kernels.hf_sample (clip, sosfilt, point sample / interval mean in one pass) against the same
+    steps written with numpy / scipy on the grouped (n, R, 3) layout, over two chunks (state carried)."""
+    from sensors.imu_hf import HighBandView, _Group
+
+    rng = np.random.default_rng(3)
+    truth = _truth(1.0)
+    hf = _hf(truth)
+    n_hf = len(hf["time_s"])
+    for a in "xyz":
+        hf[f"f_hf_{a}_mps2"] = rng.normal(0.0, 6.0, n_hf)
+    view = HighBandView(hf, truth["time_s"])
+    n = len(truth["time_s"])
+    y = rng.normal(0.0, 4.0, (n, 3))
+    si = {"range": 12.0, "bandwidth": bandwidth}
+    g = _Group(si, np.eye(3), np.zeros((3, 3)), HF)
+    got = np.vstack([g.post(y[a:b], view.f, view.rows(a, b)) for a, b in ((0, 77), (77, n))])
+    e = view.grouped(view.f, 0, n)
+    s = y[:, None, :] + e
+    e = np.where(np.abs(s) > 12.0, np.clip(s, -12.0, 12.0) - y[:, None, :], e)
+    if bandwidth is None:
+        ref = e.mean(axis=1)
+    else:
+        sos = signal.butter(2, bandwidth, fs=HF, output="sos")
+        ref = signal.sosfilt(sos, e.reshape(n * R, 3), axis=0).reshape(n, R, 3)[:, -1, :]
+    assert np.allclose(got, ref, rtol=1e-12, atol=1e-12)
+    assert g.saturated_rows == int((np.abs(s) > 12.0).any(axis=(1, 2)).sum()) > 0

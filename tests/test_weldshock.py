@@ -188,7 +188,8 @@ def test_high_band_table_is_the_model_above_the_truths_band(weld_pipe):
         target[j0:j0 + n] += full[::2][:n]
         got[j0:j0 + n] += a_add[::2][:n]
     assert len(dw["weld_fine"]) >= 3
-    assert np.abs(got - target).max() < 1e-9 * np.abs(target).max()
+    # the table is stored in float32 (twin.truth.hf_table): equal to its resolution
+    assert np.abs(got - target).max() < 1e-6 * np.abs(target).max()
     assert np.abs(Fw).max() > 1.0                    # the beads' onsets: m/s^2 above 80 Hz at 2 m/s
     # vibration on top: the table's power sits above the truth's 80 Hz band
     fz = F[:, 2] - Fw[:, 2]

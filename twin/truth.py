@@ -471,12 +471,15 @@ def make_truth(res: RunResult, cl, pig: PigConfig, cfg: TwinConfig, bore_in: flo
 
 
 def hf_table(hf) -> dict:
-    """navcore 'truth_hf' table of a ``weldshock.HighBand``."""
+    """navcore 'truth_hf' table of a ``weldshock.HighBand``. The values are rounded to float32 here (the
+    file stores them so: 2000 Hz x 6 columns is 5x the truth's rows; float32 keeps 1e-7 of a 20 m/s^2 shock),
+    so logs made from this table in memory and from the file are the same bit for bit."""
     out = {"time_s": np.arange(len(hf.f)) / hf.rate_hz}
+    r32 = lambda x: np.asarray(x, dtype=np.float32).astype(np.float64)   # noqa: E731
     for i, a in enumerate("xyz"):
-        out[f"omega_hf_{a}_radps"] = hf.omega[:, i]
+        out[f"omega_hf_{a}_radps"] = r32(hf.omega[:, i])
     for i, a in enumerate("xyz"):
-        out[f"f_hf_{a}_mps2"] = hf.f[:, i]
+        out[f"f_hf_{a}_mps2"] = r32(hf.f[:, i])
     return out
 
 
