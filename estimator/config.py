@@ -80,6 +80,9 @@ class NoiseModel:
     # gyro scale factor + misalignment (dimensionless): a turn of up to 90 degrees leaves a tilt error
     # of this times the angle, spread as roll / pitch process noise s^2 (pi/2) |dtheta| per epoch (0: off)
     gyro_scale_misalignment: float = 0.0
+    # straight joints (estimator.observations.straight_joint): the pig's axis at one end of a window
+    # against the joint's mean axis (joint straightness + body tilt in the cups), one sigma
+    joint_axis_rad: float = 0.05 * _DEG
 
     def __post_init__(self):
         for f in fields(self):
@@ -241,6 +244,10 @@ class EstimatorConfig:
     use_pendulum: bool = True
     use_zupt: bool = True
     use_markers: bool = True
+    # straight-joint constraint (issue 16, estimator.observations.straight_joint): the y / z gyro biases
+    # from the joints between detected weld transients; windows need this much odometer distance [m]
+    use_straight_joint: bool = False
+    joint_min_m: float = 1.5
     # robust odometer
     odo_gate_sigma: float = 4.0          # reject |innovation| > gate * sqrt(S) (slip / lift-off)
     odo_gate_slip_sigma: float = 3.0     # tighter gate on the slip side (wheel slower than the INS)

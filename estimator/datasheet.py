@@ -70,7 +70,7 @@ _G0 = 9.80665
 # on the twin's yang2012-track-v1 truth): what the pig does, whatever the IMU
 PIG_AIDING = {"odometer_mps": 0.05, "nhc_mps": 0.05, "pendulum_rad": 1.0 * _DEG, "zupt_mps": 0.005}
 _GYRO = ("arw_deg_rth", "bias_instability_deg_h", "bias_corr_time_s", "rrw_deg_h_rth", "bias_turn_on_deg_h",
-         "range_deg_s", "scale_factor_ppm", "misalignment_mrad")
+         "range_deg_s", "scale_factor_ppm", "misalignment_mrad", "g_sensitivity_deg_h_per_g")
 _ACCEL = ("vrw_ug_rthz", "bias_instability_ug", "bias_corr_time_s", "rrw_ug_rts", "bias_turn_on_mg", "range_g",
           "scale_factor_ppm", "misalignment_mrad")
 _REQUIRED = {"gyro": ("arw_deg_rth", "bias_instability_deg_h"), "accel": ("vrw_ug_rthz", "bias_instability_ug")}

@@ -2,6 +2,8 @@
 
 Built in (registry order = processing order = slot order):
 
+    straight_joint  y / z gyro biases from straight joints between weld transients (off by default;
+              first: in its few epochs it replaces the others, see its module)
     zupt      zero velocity while standing still (replaces odometer and NHC then)
     odometer  odometer speed along body x (robust gate, re-admission)
     nhc       zero lateral / vertical body velocity
@@ -20,13 +22,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import marker, nhc, odometer, pendulum, zupt
+from . import marker, nhc, odometer, pendulum, straight_joint, zupt
 from .base import Observation, PrepareContext, reverse_data
 
 __all__ = ["Observation", "PrepareContext", "Layout", "BUILTIN", "registry", "register", "layout",
            "reverse_data", "prepare_all", "params_all"]
 
-BUILTIN = (zupt.OBSERVATION, odometer.OBSERVATION, nhc.OBSERVATION, pendulum.OBSERVATION, marker.OBSERVATION)
+BUILTIN = (straight_joint.OBSERVATION, zupt.OBSERVATION, odometer.OBSERVATION, nhc.OBSERVATION, pendulum.OBSERVATION,
+           marker.OBSERVATION)
 _REGISTRY = list(BUILTIN)
 
 

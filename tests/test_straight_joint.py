@@ -1,0 +1,102 @@
+"""Issue 16: the straight-joint constraint (estimator.observations.straight_joint)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from navcore import geodesy as geo
+
+D = np.deg2rad
+
+
+def _line():
+    """0.3 m ID, straights of 60-200 m with two field bends and a 90 deg elbow, 1.2 m/s, 10 s static."""
+    from sensors.trajectory import TrajectorySpec, analytic_truth, hbend, straight, vbend
+    d_m = 0.3
+    segs = (straight(150.0), hbend(D(7.0), 30 * d_m * D(7.0)), straight(200.0), vbend(D(-6.0), 25 * d_m * D(6.0)),
+            straight(120.0), hbend(D(-90.0), 3 * d_m * D(90.0)), straight(180.0))
+    spec = TrajectorySpec(segments=segs, lat0_rad=D(48.0), lon0_rad=D(5.0), h0_m=10.0, heading0_rad=D(115.0),
+                          speed_mps=1.2, accel_time_s=3.0, static_s=10.0, static_end_s=2.0)
+    return analytic_truth(spec)
+
+
+def _h_rms(tab, truth):
+    tt = truth["time_s"]
+    la, lo, hh = (np.interp(tab["time_s"], tt, truth[c]) for c in ("lat_rad", "lon_rad", "height_m"))
+    m, n = geo.radii(la)
+    de = (tab["lon_rad"] - lo) * (n + hh) * np.cos(la)
+    dn = (tab["lat_rad"] - la) * (m + hh)
+    return float(np.sqrt(np.mean(de ** 2 + dn ** 2))), float(np.sqrt(np.mean(
+        ((de / tab["sigma_e_m"]) ** 2 + (dn / tab["sigma_n_m"]) ** 2) / 2)))
+
+
+@pytest.fixture(scope="module")
+def line_logs():
+    from estimator.io import Logs
+    from sensors.logs import simulate_logs
+
+    truth = _line()
+    tables, meta = simulate_logs(truth, {"imu": "yang2012-mems"}, 11)
+    meta.setdefault("launch", {}).update({"lat_rad": truth["lat_rad"][0], "lon_rad": truth["lon_rad"][0],
+                                          "height_m": truth["height_m"][0]})
+    return truth, Logs(tables["imu"], tables["odometer"], tables["pendulum"], None, meta, "synthetic", "schema", ())
+
+
+def test_windows_sit_between_the_shock_pairs_and_skip_the_gap_under_a_weld(monkeypatch):
+    """Front / rear cup shocks 0.6 m apart at welds every 12 m at 1 m/s: one window per joint, from the rear
+    cup's shock + margin to the next front cup's shock - margin; the 0.6 s gap with a weld between the cups
+    (0.6 m < joint_min_m) is not a window."""
+    from estimator.config import EstimatorConfig
+    from estimator.observations import straight_joint as sj
+
+    t = np.arange(0.0, 100.0, 0.005)
+    odo = {"time_s": t, "odo_distance_m": t * 1.0}
+    welds = np.arange(10.0, 95.0, 12.0)
+    shocks = np.sort(np.r_[welds, welds + 0.6])
+    monkeypatch.setattr(sj, "shock_times", lambda logs, tt, cfg: shocks)
+    s, e = sj.joint_windows({"imu": {}, "odometer": odo}, t, EstimatorConfig())
+    inner = (s > welds[0]) & (e < welds[-1])
+    assert np.allclose(s[inner], welds[:-1] + 0.6 + sj.JOINT_MARGIN_S)
+    assert np.allclose(e[inner], welds[1:] - sj.JOINT_MARGIN_S)
+    assert not np.any((s < welds[:, None] + 0.6) & (e > welds[:, None]))     # never across a weld
+    # before the first weld: 10 s of pipe, one window (shorter than JOINT_MAX_S)
+    assert np.isclose(s[0], t[0] + sj.JOINT_MARGIN_S) and np.isclose(e[0], welds[0] - sj.JOINT_MARGIN_S)
+
+
+def test_straight_joints_make_the_gyro_biases_observable(line_logs):
+    """A weld-free line (windows: the straights cut into <= 30 s pieces, the bends rejected by the gate)
+    with the seed's analog MEMS IMU: the constraint must cut the horizontal error of pigtwin's processing
+    (EKF + smoother, heading as a consider state, datasheet noise) and keep it consistent."""
+    from dataclasses import replace
+
+    from estimator.config import EstimatorConfig
+    from estimator.init import initialize
+    from estimator.observations import straight_joint as sj
+    from estimator.runner import estimate
+
+    truth, logs = line_logs
+    init = initialize(logs)
+    base = EstimatorConfig(filter="ekf", smooth=True, heading_consider=True)
+    off = estimate(logs, init, base, unaided=False)
+    on = estimate(logs, init, replace(base, use_straight_joint=True), unaided=False)
+    h0, n0 = _h_rms(off.filter_table, truth)
+    h1, n1 = _h_rms(on.filter_table, truth)
+    inn = on.innovations["straight_joint"]
+    t_ep = np.asarray(inn["time_s"])
+    used = np.asarray(inn["used"]).reshape(len(t_ep), -1).any(axis=1)
+    rej = np.asarray(inn["rejected"]).reshape(len(t_ep), -1).any(axis=1)
+    print(f"off h {h0:.2f} m nees {n0:.2f}; on h {h1:.2f} m nees {n1:.2f}; windows used {used.sum()}, "
+          f"rejected {rej.sum()}")
+    # every window the filter used is straight in the truth: the bends are cut out by their own lateral
+    # transients or rejected by the gate
+    tt = truth["time_s"]
+    hd, pt = np.unwrap(truth["heading_rad"]), truth["pitch_rad"]
+    s, e = sj.joint_windows(logs, np.asarray(logs.imu["time_s"]), on.config)
+    for a, b in zip(s, e):
+        turn = max(abs(np.interp(b, tt, hd) - np.interp(a, tt, hd)), abs(np.interp(b, tt, pt) - np.interp(a, tt, pt)))
+        j = np.searchsorted(t_ep, b, side="right") - 1
+        if turn > D(0.2):
+            assert not used[j], (a, b, np.rad2deg(turn))
+    assert used.sum() >= 15                     # 650 m of straights at 1.2 m/s in <= 30 s pieces
+    assert h1 < 0.3 * h0
+    assert 0.05 < n1 < 2.0
