@@ -218,50 +218,40 @@ def apply_errors(t, rate, force, M, nl, G, b0, rng_, lsb, t0s, ds, slow, t0f, df
 
 
 @nb.njit(cache=True, fastmath=False)
-def hf_sample(x0, x1, x2, j0, i0, i1, R, y, rng, sos, zi, out):
+def hf_sample(x0, x1, x2, f0, f1, f2, G, M, j0, i0, i1, R, y, rng, sos, zi, out):
     """sensors.imu_hf's sampling of the high band for log rows i0..i1-1 in one pass (no (n, R, 3) copies).
 
-    x0, x1, x2 (N,): the truth_hf column group (x, y, z) on its grid; row i of the log covers grid samples
-    j0 + (i - 1) R + 1 .. j0 + i R (row 0: sample j0, R times); y (n, 3): the interval-mean true rate;
-    rng: the range (inf: no clipping); sos (S, 6) / zi (S, 2, 3): the sensor's Butterworth in scipy's
-    second-order sections and its carried state (S = 0: an integrating sensor, the interval mean).
-    Each instantaneous s = y + x is clipped at +-rng, e = clip(s) - y (e = x where nothing clipped),
+    x0, x1, x2 (N,): the truth_hf column group (x, y, z) on its grid, plus G (3, 3) times f0, f1, f2 (the
+    specific force columns: a gyro's g-sensitivity; G = 0 for the accelerometers); row i of the log
+    covers grid samples j0 + (i - 1) R + 1 .. j0 + i R (row 0: sample j0, R times); y (n, 3): the
+    interval-mean true rate; rng: the range (inf: no clipping); sos (S, 6) / zi (S, 2, 3): the sensor's
+    Butterworth in scipy's second-order sections and its carried state (S = 0: an integrating sensor, the
+    interval mean). Each instantaneous s = y + e (e = x + G f) is clipped at +-rng, e = clip(s) - y,
     filtered (direct form II transposed, scipy.signal.sosfilt's arithmetic) and the last sample of the
-    interval taken, or averaged. Writes out (n, 3); returns the number of rows with any clipped sample."""
+    interval taken, or averaged; then out = M @ that (scale factor, misalignment). Writes out (n, 3);
+    returns the number of rows with any clipped sample."""
     n = i1 - i0
     sat = np.zeros(n, dtype=np.bool_)
     S = sos.shape[0]
+    use_g = G[0, 0] != 0.0 or G[0, 1] != 0.0 or G[0, 2] != 0.0 or G[1, 0] != 0.0 or G[1, 1] != 0.0 \
+        or G[1, 2] != 0.0 or G[2, 0] != 0.0 or G[2, 1] != 0.0 or G[2, 2] != 0.0
     for a in range(3):
         x = x0 if a == 0 else (x1 if a == 1 else x2)
-        if S == 0:
-            for r in range(n):
-                i = i0 + r
-                base = j0 + (i - 1) * R + 1 if i > 0 else j0
-                step = 1 if i > 0 else 0
-                yv = y[r, a]
-                acc = 0.0
-                for jj in range(R):
-                    e = x[base + step * jj]
-                    s = yv + e
-                    if s > rng:
-                        e = rng - yv
-                        sat[r] = True
-                    elif s < -rng:
-                        e = -rng - yv
-                        sat[r] = True
-                    acc += e
-                out[r, a] = acc / R
-            continue
-        b0, b1, b2, a1, a2 = sos[0, 0], sos[0, 1], sos[0, 2], sos[0, 4], sos[0, 5]
-        z0, z1 = zi[0, 0, a], zi[0, 1, a]
+        g0, g1, g2 = G[a, 0], G[a, 1], G[a, 2]
+        if S > 0:
+            b0, b1, b2, a1, a2 = sos[0, 0], sos[0, 1], sos[0, 2], sos[0, 4], sos[0, 5]
+            z0, z1 = zi[0, 0, a], zi[0, 1, a]
         for r in range(n):
             i = i0 + r
             base = j0 + (i - 1) * R + 1 if i > 0 else j0
             step = 1 if i > 0 else 0
             yv = y[r, a]
-            o = 0.0
+            acc = 0.0
             for jj in range(R):
-                e = x[base + step * jj]
+                j = base + step * jj
+                e = x[j]
+                if use_g:
+                    e += g0 * f0[j] + g1 * f1[j] + g2 * f2[j]
                 s = yv + e
                 if s > rng:
                     e = rng - yv
@@ -269,16 +259,24 @@ def hf_sample(x0, x1, x2, j0, i0, i1, R, y, rng, sos, zi, out):
                 elif s < -rng:
                     e = -rng - yv
                     sat[r] = True
-                o = b0 * e + z0
-                z0 = b1 * e - a1 * o + z1
-                z1 = b2 * e - a2 * o
-                if S > 1:
+                if S == 0:
+                    acc += e
+                else:
+                    o = b0 * e + z0
+                    z0 = b1 * e - a1 * o + z1
+                    z1 = b2 * e - a2 * o
                     for q in range(1, S):
                         v = o
                         o = sos[q, 0] * v + zi[q, 0, a]
                         zi[q, 0, a] = sos[q, 1] * v - sos[q, 4] * o + zi[q, 1, a]
                         zi[q, 1, a] = sos[q, 2] * v - sos[q, 5] * o
-            out[r, a] = o
-        zi[0, 0, a] = z0
-        zi[0, 1, a] = z1
+                    acc = o
+            out[r, a] = acc / R if S == 0 else acc
+        if S > 0:
+            zi[0, 0, a] = z0
+            zi[0, 1, a] = z1
+    for r in range(n):
+        u0, u1, u2 = out[r, 0], out[r, 1], out[r, 2]
+        for a in range(3):
+            out[r, a] = M[a, 0] * u0 + M[a, 1] * u1 + M[a, 2] * u2
     return int(sat.sum())

@@ -18,9 +18,10 @@ for the R = rate_hf / rate samples e_j of each log interval (t_{k-1}, t_k] (row 
     log (aliasing);
   - an integrating sensor (``bandwidth_hz`` None: delta-angle / delta-velocity outputs of a 2 kHz core)
     logs the interval mean of e', the integral's sinc response (it also aliases, through the sidelobes);
-* then scale factor and misalignment (M) and, for gyros, g-sensitivity (G times the accelerometer's
-  sampled f_hf); bias, noise and quantization stay where sensors.imu_errors puts them (the result is
-  added after its anti-alias filter, before range and quantization: ``post``).
+* a gyro's g-sensitivity enters with its input (e_j = omega_hf_j + G f_hf_j, sampled with it: one pass,
+  and the sensing element is where the acceleration acts), then scale factor and misalignment (M);
+  bias, noise and quantization stay where sensors.imu_errors puts them (the result is added after its
+  anti-alias filter, before range and quantization: ``post``).
 
 The low-band part keeps sensors.imu_errors' treatment (its filter on interval means at the log rate), so
 with no truth_hf table, or an all-zero one, the logs are what they were.
@@ -92,11 +93,6 @@ class HighBandView:
         return out
 
 
-def _mul3(v, M):
-    """v @ M.T for (n, 3) v and a 3x3 M without BLAS (its thread start-up dominates at 3 columns)."""
-    return v[:, :1] * M[:, 0] + v[:, 1:2] * M[:, 1] + v[:, 2:] * M[:, 2]
-
-
 class _Rows(NamedTuple):
     omega: tuple          # (x, y, z) columns of the whole table, (N,) each
     f: tuple
@@ -118,30 +114,24 @@ class _Group:
         self.integrating = bw is None
         S = self.sos.shape[0]
         self.zi = np.zeros((S, 2, 3))
-        self.zi_g = np.zeros((S, 2, 3))
         self.saturated_rows = 0
         self.rows = 0
 
-    def _run(self, x, rows, y, rng, zi):
+    def post(self, y, x, rows, f=None):
+        """(n, 3): the high band as logged on top of the interval-mean true rate ``y``: ``x`` (+ G f for a
+        gyro's g-sensitivity, ``f`` the specific-force columns) clipped at the range on the instantaneous
+        sum, sampled, then scale factor / misalignment."""
         from ._kernels import hf_sample
 
         out = np.empty((rows.i1 - rows.i0, 3))
         y = np.ascontiguousarray(y, dtype=np.float64)
-        n_sat = hf_sample(x[0], x[1], x[2], rows.j0, rows.i0, rows.i1, rows.R, y, rng, self.sos, zi, out)
-        return out, n_sat
-
-    def sample(self, x, rows, zi_name="zi"):
-        """The sensor's log of column group ``x`` over ``rows`` without clipping (filter + point sample, or the
-        interval mean), state carried in ``zi_name``: the gyro's g-sensitivity path."""
-        return self._run(x, rows, np.zeros((rows.i1 - rows.i0, 3)), np.inf, getattr(self, zi_name))[0]
-
-    def post(self, y, x, rows):
-        """(n, 3): the high band as logged on top of the interval-mean true rate ``y``: clipped at the range
-        on the instantaneous sum, sampled, then scale factor / misalignment."""
-        out, n_sat = self._run(x, rows, y, self.range, self.zi)
+        G = self.G if f is not None else np.zeros((3, 3))
+        f = x if f is None else f
+        n_sat = hf_sample(x[0], x[1], x[2], f[0], f[1], f[2], G, self.M, rows.j0, rows.i0, rows.i1, rows.R, y,
+                          self.range, self.sos, self.zi, out)
         self.saturated_rows += int(n_sat)
         self.rows += len(y)
-        return _mul3(out, self.M)
+        return out
 
 
 class HighBandSampler:
@@ -157,9 +147,7 @@ class HighBandSampler:
     def post(self, w, f, rows):
         """(gyro post, accel post), (n, 3) each, for interval-mean rates w, f and the high band's ``rows``
         (HighBandView.rows)."""
-        pg = self.gyro.post(w, rows.omega, rows)
-        if self.g_sensitive:
-            pg = pg + _mul3(self.gyro.sample(rows.f, rows, "zi_g"), self.gyro.G)
+        pg = self.gyro.post(w, rows.omega, rows, rows.f if self.g_sensitive else None)
         pa = self.accel.post(f, rows.f, rows)
         return pg, pa
 

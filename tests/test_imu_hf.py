@@ -156,8 +156,9 @@ def test_the_stored_table_gives_the_same_logs_as_the_table_in_memory(tmp_path):
 
 @pytest.mark.parametrize("bandwidth", [40.0, None])
 def test_the_fused_kernel_is_the_numpy_reference(bandwidth):
-    """sensors._kernels.hf_sample (clip, sosfilt, point sample / interval mean in one pass) against the same
-    steps written with numpy / scipy on the grouped (n, R, 3) layout, over two chunks (state carried)."""
+    """sensors._kernels.hf_sample (g-sensitivity, clip, sosfilt, point sample / interval mean, M, in one pass)
+    against the same steps written with numpy / scipy on the grouped (n, R, 3) layout, over two chunks (state
+    carried)."""
     from sensors.imu_hf import HighBandView, _Group
 
     rng = np.random.default_rng(3)
@@ -166,13 +167,15 @@ def test_the_fused_kernel_is_the_numpy_reference(bandwidth):
     n_hf = len(hf["time_s"])
     for a in "xyz":
         hf[f"f_hf_{a}_mps2"] = rng.normal(0.0, 6.0, n_hf)
+        hf[f"omega_hf_{a}_radps"] = rng.normal(0.0, 3.0, n_hf)
     view = HighBandView(hf, truth["time_s"])
     n = len(truth["time_s"])
     y = rng.normal(0.0, 4.0, (n, 3))
-    si = {"range": 12.0, "bandwidth": bandwidth}
-    g = _Group(si, np.eye(3), np.zeros((3, 3)), HF)
-    got = np.vstack([g.post(y[a:b], view.f, view.rows(a, b)) for a, b in ((0, 77), (77, n))])
-    e = view.grouped(view.f, 0, n)
+    M = np.eye(3) + rng.normal(0.0, 1e-2, (3, 3))
+    G = rng.normal(0.0, 0.05, (3, 3))
+    g = _Group({"range": 12.0, "bandwidth": bandwidth}, M, G, HF)
+    got = np.vstack([g.post(y[a:b], view.omega, view.rows(a, b), view.f) for a, b in ((0, 77), (77, n))])
+    e = view.grouped(view.omega, 0, n) + view.grouped(view.f, 0, n) @ G.T
     s = y[:, None, :] + e
     e = np.where(np.abs(s) > 12.0, np.clip(s, -12.0, 12.0) - y[:, None, :], e)
     if bandwidth is None:
@@ -180,5 +183,5 @@ def test_the_fused_kernel_is_the_numpy_reference(bandwidth):
     else:
         sos = signal.butter(2, bandwidth, fs=HF, output="sos")
         ref = signal.sosfilt(sos, e.reshape(n * R, 3), axis=0).reshape(n, R, 3)[:, -1, :]
-    assert np.allclose(got, ref, rtol=1e-12, atol=1e-12)
+    assert np.allclose(got, ref @ M.T, rtol=1e-11, atol=1e-11)
     assert g.saturated_rows == int((np.abs(s) > 12.0).any(axis=(1, 2)).sum()) > 0
