@@ -83,12 +83,15 @@ class NoiseModel:
     # straight joints (estimator.observations.straight_joint): the pig's axis at one end of a window
     # against the joint's mean axis (joint straightness + body tilt in the cups), one sigma
     joint_axis_rad: float = 0.05 * _DEG
+    # the angular misalignment at one girth weld (construction "dogleg"), one sigma: what a span of joints
+    # turns by per weld inside it (assumed: the low end of the 0.1-0.5 deg field-weld fit-up range)
+    joint_dogleg_rad: float = 0.1 * _DEG
 
     def __post_init__(self):
         for f in fields(self):
             object.__setattr__(self, f.name, float(getattr(self, f.name)))
         _check_positive(self, allow_zero={"pendulum_b1_extra_rad", "gyro_bias_rw_radps_rts", "accel_bias_rw_mps2_rts", "odo_scale_rw_rts",
-                                          "gyro_scale_misalignment",
+                                          "gyro_scale_misalignment", "joint_dogleg_rad",
                                           "gyro_bias_sigma_radps", "accel_bias_sigma_mps2"},
                         allow_inf={"gyro_bias_tau_s", "accel_bias_tau_s"})
 
@@ -248,6 +251,7 @@ class EstimatorConfig:
     # from the joints between detected weld transients; windows need this much odometer distance [m]
     use_straight_joint: bool = False
     joint_min_m: float = 1.5
+    joint_span_s: float = 60.0           # joints grouped into spans of up to this long (0: each joint alone)
     # robust odometer
     odo_gate_sigma: float = 4.0          # reject |innovation| > gate * sqrt(S) (slip / lift-off)
     odo_gate_slip_sigma: float = 3.0     # tighter gate on the slip side (wheel slower than the INS)

@@ -64,7 +64,8 @@ def test_windows_sit_between_the_shock_pairs_and_skip_the_gap_under_a_weld(monke
 
 
 def test_straight_joints_make_the_gyro_biases_observable(line_logs):
-    """A weld-free line (windows: the straights cut into <= 30 s pieces, the bends rejected by the gate)
+    """A weld-free line (windows: the straights cut into <= 30 s pieces joined into <= 60 s spans, the
+    bends cut out by their own transients or rejected by the gate)
     with the seed's analog MEMS IMU: the constraint must cut the horizontal error of pigtwin's processing
     (EKF + smoother, heading as a consider state, datasheet noise) and keep it consistent."""
     from dataclasses import replace
@@ -91,12 +92,40 @@ def test_straight_joints_make_the_gyro_biases_observable(line_logs):
     # transients or rejected by the gate
     tt = truth["time_s"]
     hd, pt = np.unwrap(truth["heading_rad"]), truth["pitch_rad"]
-    s, e = sj.joint_windows(logs, np.asarray(logs.imu["time_s"]), on.config)
+    t_imu = np.asarray(logs.imu["time_s"])
+    s, e = sj.joint_windows(logs, t_imu, on.config)
+    nm = on.config.noise
+    sig = np.sqrt(nm.gyro_arw_radps_rthz ** 2 / (e - s) + 2 * nm.joint_axis_rad ** 2 / (e - s) ** 2)
+    s, e, _nw = sj.joint_spans(logs, s, e, on.config, sj._window_rates(logs.imu, t_imu, s, e), sig)
     for a, b in zip(s, e):
         turn = max(abs(np.interp(b, tt, hd) - np.interp(a, tt, hd)), abs(np.interp(b, tt, pt) - np.interp(a, tt, pt)))
         j = np.searchsorted(t_ep, b, side="right") - 1
         if turn > D(0.2):
             assert not used[j], (a, b, np.rad2deg(turn))
-    assert used.sum() >= 15                     # 650 m of straights at 1.2 m/s in <= 30 s pieces
+    assert used.sum() >= 8                      # 650 m of straights at 1.2 m/s in <= 60 s spans
     assert h1 < 0.3 * h0
     assert 0.05 < n1 < 2.0
+
+
+def test_spans_join_straight_joints_only():
+    """Joints 12 m apart (one weld between consecutive windows) join into spans of <= joint_span_s; a joint
+    whose mean rate differs by more than JOIN_SIGMA sigma (a bend) stays alone and splits the span; each span
+    counts the welds inside it (for the dogleg variance)."""
+    from estimator.config import EstimatorConfig
+    from estimator.observations import straight_joint as sj
+
+    t = np.arange(0.0, 200.0, 0.01)
+    odo = {"time_s": t, "odo_distance_m": t}
+    welds = np.arange(10.0, 190.0, 12.0)
+    s, e = welds[:-1] + 0.9, welds[1:] - 0.3                 # gap 1.2 m: one weld crossed
+    rates = np.zeros((len(s), 2))
+    rates[7, 1] = 0.01                                       # joint 7 is in a bend
+    sig = np.full(len(s), 1e-4)
+    S, E, W = sj.joint_spans({"odometer": odo}, s, e, EstimatorConfig(joint_span_s=60.0), rates, sig)
+    assert np.any(np.isclose(S, s[7]) & np.isclose(E, e[7]) & (W == 0))        # the bend alone
+    assert np.all(E - S <= 60.0 + 1e-9)
+    for a, b, w in zip(S, E, W):
+        assert w == np.sum((welds > a) & (welds < b))
+        assert not (a < s[7] < b) or (np.isclose(a, s[7]) and np.isclose(b, e[7]))
+    S0, E0, W0 = sj.joint_spans({"odometer": odo}, s, e, EstimatorConfig(joint_span_s=0.0), rates, sig)
+    assert np.array_equal(S0, s) and not W0.any()

@@ -64,6 +64,7 @@ JointPar = namedtuple("JointPar", "arw2 axis2 gate")
 
 JOINT_MARGIN_S = 0.3       # trimmed at each end of a gap between transients (bounce decay ~0.1 s, x3)
 JOINT_MAX_S = 30.0         # longest window
+JOIN_SIGMA = 4.0           # windows whose mean rates differ by more are not joined into one span
 
 
 def shock_times(logs, t, cfg) -> np.ndarray:
@@ -107,6 +108,48 @@ def joint_windows(logs, t, cfg):
     return np.asarray(starts), np.asarray(ends)
 
 
+def joint_spans(logs, starts, ends, cfg, rates=None, sig=None):
+    """Consecutive joint windows grouped into spans of at most ``cfg.joint_span_s`` [s] (0: one window
+    each): (starts, ends, welds inside). A window joins the span before it when the odometer moved less
+    than 2 joint_min_m between them (one weld crossed: its two cup shocks) and, given the windows' mean
+    y / z ``rates`` (n, 2) and their sigmas ``sig`` (n,), when its rates agree with the previous window's
+    within JOIN_SIGMA (a joint in a bend or its transition is not joined: it stays alone and meets the
+    gate by itself). A span is a run of straight joints; its direction changes only by the doglegs of the
+    welds inside it."""
+    n = len(starts)
+    if n == 0 or cfg.joint_span_s <= 0:
+        return starts, ends, np.zeros(n)
+    odo = get(logs, "odometer")
+    if odo is not None and len(odo["time_s"]) >= 2 and cfg.use_odometer:
+        to, do = np.asarray(odo["time_s"], float), np.asarray(odo["odo_distance_m"], float)
+        gap = np.interp(starts[1:], to, do) - np.interp(ends[:-1], to, do)
+        joined = gap < 2.0 * float(cfg.joint_min_m)
+    else:
+        joined = (starts[1:] - ends[:-1]) < 2.0
+    if rates is not None:
+        d = np.abs(rates[1:] - rates[:-1]).max(axis=1)
+        joined &= d < JOIN_SIGMA * np.hypot(sig[1:], sig[:-1])
+    S, E, W = [starts[0]], [ends[0]], [0]
+    for k in range(1, n):
+        if joined[k - 1] and ends[k] - S[-1] <= cfg.joint_span_s:
+            E[-1] = ends[k]
+            W[-1] += 1 if starts[k] > ends[k - 1] + 1e-9 else 0    # a JOINT_MAX_S cut is not a weld
+        else:
+            S.append(starts[k])
+            E.append(ends[k])
+            W.append(0)
+    return np.asarray(S), np.asarray(E), np.asarray(W, float)
+
+
+def _window_rates(imu, t, s, e):
+    """Mean measured y, z rate over windows [s, e] (n, 2)."""
+    out = np.zeros((len(s), 2))
+    for c, a in ((0, "y"), (1, "z")):
+        th = np.concatenate([[0.0], np.cumsum(np.asarray(imu[f"dtheta_{a}_rad"], float)[1:])])
+        out[:, c] = (np.interp(e, t, th) - np.interp(s, t, th)) / (e - s)
+    return out
+
+
 def prepare(logs, ctx):
     """Per epoch: mean measured y, z rate over the window ending at that epoch (n_ep, 2), the window's
     length T (0: no window ends here), the Earth-rate sign (+1; -1 in the reversed run) and the
@@ -122,18 +165,24 @@ def prepare(logs, ctx):
     t = np.asarray(ctx.t, float)
     t_ep = ctx.t_ep
     s, e = joint_windows(logs, t, ctx.cfg)
+    if len(s):
+        nm = ctx.cfg.noise
+        Tw = e - s
+        sig = np.sqrt(nm.gyro_arw_radps_rthz ** 2 / Tw + 2.0 * nm.joint_axis_rad ** 2 / (Tw * Tw))
+        s, e, nw = joint_spans(logs, s, e, ctx.cfg, _window_rates(imu, t, s, e), sig)
     if len(s) == 0:
         return mean, T, sign, extra
     # snap to epochs: the window ends at the last epoch inside it and starts at the first one
     j1 = np.searchsorted(t_ep, e, side="right") - 1
     j0 = np.searchsorted(t_ep, s, side="left")
     ok = (j1 > j0) & (j0 >= 1)
-    j0, j1 = j0[ok], j1[ok]
+    j0, j1, nw = j0[ok], j1[ok], nw[ok]
     idx = ctx.k0 + ctx.dec * np.arange(n_ep)
     for c, a in ((0, "y"), (1, "z")):
         th = np.concatenate([[0.0], np.cumsum(np.asarray(imu[f"dtheta_{a}_rad"], float)[1:])])  # theta(t_k)
         mean[j1, c] = (th[idx[j1]] - th[idx[j0]]) / (t[idx[j1]] - t[idx[j0]])
     T[j1] = t[idx[j1]] - t[idx[j0]]
+    extra[j1] = nw * ctx.cfg.noise.joint_dogleg_rad ** 2 / (T[j1] * T[j1])     # the doglegs inside a span
     kg = _g_sensitivity(logs)
     if kg > 0:
         dtk = np.diff(t, prepend=t[0])
@@ -146,7 +195,7 @@ def prepare(logs, ctx):
             cv = np.concatenate([[0.0], np.cumsum(dv[1:])])
             fw[:, c] = (cv[idx[j1]] - cv[idx[j0]]) / (t[idx[j1]] - t[idx[j0]])
         f_run = np.median(f_all, axis=0)
-        extra[j1] = (kg * np.linalg.norm(fw - f_run, axis=1)) ** 2
+        extra[j1] += (kg * np.linalg.norm(fw - f_run, axis=1)) ** 2
     return np.ascontiguousarray(mean), T, sign, extra
 
 
