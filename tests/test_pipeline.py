@@ -352,6 +352,9 @@ def test_scalar_fast_path_matches_vector_path(ref):
     np.testing.assert_allclose(one_t, tv, atol=1e-15)
     one_s = np.array([cl.nearest_s(pts[k:k + 1], s_hint=hint[k])[0] for k in range(len(s))])
     np.testing.assert_allclose(one_s, cl.nearest_s(pts, s_hint=hint), atol=1e-9)
+    # the float-only entry the twin's monitor calls (plain tuples in, a float out)
+    one_f = np.array([cl.nearest_s1(tuple(pts[k].tolist()), float(hint[k])) for k in range(len(s))])
+    np.testing.assert_allclose(one_f, cl.nearest_s(pts, s_hint=hint), atol=1e-9)
 
 
 def test_zone_boundary_near_a_segment_end_snaps_to_it():

@@ -74,3 +74,23 @@ def test_contact_processing_threshold_reaches_pybullet_and_keeps_the_run():
     tiny = _run(TwinConfig(contact_processing_threshold_m=1e-6, **SHORT))
     n = min(len(off.raw), len(tiny.raw))
     assert not np.array_equal(off.raw[:n], tiny.raw[:n])
+
+
+def test_section_window_by_bisection_is_the_scan():
+    # the twin's loading window (sections overlapping [lo, hi]) found by bisection on ordered sections must be
+    # the set the plain scan finds, at and between section ends; unordered sections take the scan
+    from twin.world import sections_in_window
+
+    rng = np.random.default_rng(3)
+    for n in (1, 2, 7, 251):
+        s0 = np.sort(rng.uniform(0.0, 1000.0, n))
+        s1 = np.maximum.accumulate(s0 + rng.uniform(0.0, 80.0, n))      # overlapping, both ends ordered
+        s0l, s1l = s0.tolist(), s1.tolist()
+        probes = np.r_[s0, s1, rng.uniform(-50.0, 1100.0, 200)]
+        for lo in probes:
+            for w in (0.0, 3.0, 40.0):
+                scan = {i for i in range(n) if s1l[i] >= lo and s0l[i] <= lo + w}
+                assert sections_in_window(s0l, s1l, float(lo), float(lo + w)) == scan
+                assert sections_in_window(s0l, s1l, float(lo), float(lo + w), ordered=True) == scan
+    s0l, s1l = [10.0, 0.0, 20.0], [20.0, 10.0, 30.0]                     # unordered: the scan
+    assert sections_in_window(s0l, s1l, 5.0, 12.0) == {0, 1}

@@ -43,7 +43,7 @@ from __future__ import annotations
 import math
 import os
 import tempfile
-from bisect import bisect_right
+from bisect import bisect_left, bisect_right
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -85,6 +85,18 @@ def clean_stale_tmp(tmpdir: str | None = None) -> int:
         shutil.rmtree(d, ignore_errors=True)
         n += 1
     return n
+
+
+def sections_in_window(s0s, s1s, lo, hi, ordered=None) -> set[int]:
+    """Indices i of the sections with s1s[i] >= lo and s0s[i] <= hi. Sections ordered along the line (both
+    ends non-decreasing, ``ordered``; checked when None) are found by bisection, the same set as the scan
+    (tests/test_twin_speed.py); the scan over a 10 km line's 251 sections was ~1.5 us per physics step."""
+    if ordered is None:
+        ordered = all(a <= b for a, b in zip(s0s, s0s[1:])) and all(a <= b for a, b in zip(s1s, s1s[1:]))
+    if ordered:
+        a = bisect_left(s1s, lo)
+        return set(range(a, max(a, bisect_right(s0s, hi))))
+    return {i for i, (a, b) in enumerate(zip(s0s, s1s)) if b >= lo and a <= hi}
 
 
 @dataclass(frozen=True)
@@ -156,6 +168,11 @@ class Twin:
         # -1.0 %..+0.3 % on all of them at ~66 us CPU per step (the default 0.02 m threshold puts the whole
         # ring of triangles around each near-bore cup into its manifold: ~2x the step cost)
         self._loaded: dict[int, tuple[int, int]] = {}   # section index -> (body, shape)
+        self._s0s = [sec.s0 for sec in sections]
+        self._s1s = [sec.s1 for sec in sections]
+        self._sorted = all(a <= b for a, b in zip(self._s0s, self._s0s[1:])) and all(
+            a <= b for a, b in zip(self._s1s, self._s1s[1:]))        # bisection in sections_in_window
+        self.n_loaded = self.max_loaded = 0
         self._tmp = None
         if urdf_path is None:
             clean_stale_tmp()             # folders of killed runs (SIGKILL cannot be caught)
@@ -218,7 +235,9 @@ class Twin:
         """Load the sections overlapping [s - behind, s + ahead], remove the others."""
         p, c, cfg = self.p, self.c, self.cfg
         lo, hi = s - cfg.window_behind_m, s + cfg.window_ahead_m
-        want = {i for i, sec in enumerate(self.sections) if sec.s1 >= lo and sec.s0 <= hi}
+        want = sections_in_window(self._s0s, self._s1s, lo, hi, self._sorted)
+        if want == self._loaded.keys():
+            return
         for i in list(self._loaded):
             if i not in want:
                 body, shape = self._loaded.pop(i)
@@ -241,7 +260,7 @@ class Twin:
                                  physicsClientId=c)
             self._loaded[i] = (body, shape)
         self.n_loaded = len(self._loaded)
-        self.max_loaded = max(getattr(self, "max_loaded", 0), self.n_loaded)
+        self.max_loaded = max(self.max_loaded, self.n_loaded)
 
     def close(self):
         try:
@@ -324,6 +343,7 @@ class Twin:
         drag = pig.wheel_bearing_drag_nm
         r_lim = self.r_bore + 0.01
         tanh, atan2, isfinite = math.tanh, math.atan2, math.isfinite
+        nearest1 = cl.nearest_s1
         # per physics step: 3 state reads, drive force, joint torques, roll torque, step (positional
         # arguments: pybullet parses keywords ~0.4 us slower per call); the arithmetic is the same
         # expressions in the same order as before, so the trajectory is bit-identical
@@ -437,7 +457,7 @@ class Twin:
                 events.append({"time_s": tnow, "event": "left_bore", "arclength_m": s, "value": float("nan"),
                                "detail": "numerical failure: non-finite pig state"})
                 break
-            s = float(cl.nearest_s((pos,), s_hint=s)[0])
+            s = nearest1(pos, s)                 # = float(cl.nearest_s((pos,), s_hint=s)[0]), bit for bit
             s_track.append((tnow, s))
             c0, tg = cl._pt1(s)                  # centreline point and tangent (what position/tangent return)
             dv0, dv1, dv2 = pos[0] - c0[0], pos[1] - c0[1], pos[2] - c0[2]
