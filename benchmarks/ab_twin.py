@@ -8,7 +8,10 @@ First argument: the common case (scenario, T = max simulated s (0 = whole line),
 N = block length); then one JSON object per variant ("twin": TwinConfig overrides, "pipeline": a built pipeline
 folder). Prints per variant the pybullet step time (floor) and the loop time per step, both as ratios to the
 first variant, and the raw record's differences to the first (positions, attitude, first differing step, wheel
-angle at the end, bit identity). Used for issue 19 (benchmarks/results/twin_ab.json holds the runs quoted)."""
+angle at the end, bit identity). "tree": a checkout of other code (its twin package: Twin, pipeline), e.g.
+
+    python benchmarks/ab_twin.py '{"T": 110, "v": 1.0}' '{"tree": "/tmp/pigtwin-base6e"}' '{}'    # base vs this code
+ Used for issue 19 (benchmarks/results/twin_ab.json holds the runs quoted)."""
 import sys, time, json, os, threading
 from dataclasses import replace
 sys.path.insert(0, os.environ.get("ROOT", os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
@@ -22,19 +25,34 @@ N = base.get("N", 250)
 orig_step = p.stepSimulation
 pc = time.perf_counter
 
-def make(var):
+def _tree_twin(tree, tag):
+    """The twin package of another checkout (e.g. a worktree of the base commit) as package ``tag``: its
+    relative imports resolve inside it (world, pipeline, run of that tree), absolute ones to this tree."""
+    import importlib.util
+    pkg = os.path.join(tree, "twin")
+    spec = importlib.util.spec_from_file_location(tag, os.path.join(pkg, "__init__.py"),
+                                                  submodule_search_locations=[pkg])
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[tag] = mod
+    spec.loader.exec_module(mod)
+    return importlib.import_module(tag + ".world"), importlib.import_module(tag + ".run")
+
+def make(var, i=0):
     a = dict(base, **var)
+    world, run_mod = W, None
+    if a.get("tree"):                      # code A/B: the Twin and pipeline of that checkout
+        world, run_mod = _tree_twin(a["tree"], f"twin_tree{i}")
     sc = resolve_scenario(a.get("scenario", "yang2012-track-v1"))
     if a.get("v"):
         sc = replace(sc, drive=replace(sc.drive, profile=((0.0, a["v"]),)))
     sc = replace(sc, twin=replace(sc.twin, max_time_s=a.get("T", 60.0), **a.get("twin", {})))
     if a.get("pipeline"):
         sc = replace(sc, pipeline=a["pipeline"])
-    pipe = open_pipeline(sc.pipeline)
-    tw = W.Twin(pipe.cl, pipe.sections, sc.pig, sc.twin, sc.drive, sc.seed, pipe.bore_inscribed_m)
+    pipe = (run_mod.open_pipeline if run_mod else open_pipeline)(sc.pipeline)
+    tw = world.Twin(pipe.cl, pipe.sections, sc.pig, sc.twin, sc.drive, sc.seed, pipe.bore_inscribed_m)
     return tw, pipe
 
-twins = [make(v) for v in vars_]
+twins = [make(v, i) for i, v in enumerate(vars_)]
 cid = {tw.c: i for i, (tw, _) in enumerate(twins)}
 K = len(twins)
 floor = [0.0] * K; steps = [0] * K; loop = [0.0] * K

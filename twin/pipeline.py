@@ -517,8 +517,10 @@ class Centreline:
         sig = np.clip(sc - self.seg_s0[i], 0.0, self.seg_len[i])
         return i, sig, s - sc
 
-    def _eval(self, i, sig):
-        """Position, tangent and frame on segment(s) i at local arclength sig."""
+    def _eval(self, i, sig, with_frame: bool = True):
+        """Position, tangent and frame on segment(s) i at local arclength sig (frame None without
+        ``with_frame``: position and tangent are the same expressions, the Rodrigues rotation of the frame
+        was ~2/3 of the cost of a position or nearest-station query of the truth post-processing)."""
         t0 = self.F0[i, :, 0]
         bend = self.kind_bend[i]
         R = np.where(bend, self.radius[i], 1.0)
@@ -529,6 +531,8 @@ class Centreline:
         pos_s = self.p0[i] + sig[:, None] * t0
         pos = np.where(bend[:, None], pos_b, pos_s)
         tan = np.where(bend[:, None], ca[:, None] * t0 + sa[:, None] * d, t0)
+        if not with_frame:
+            return pos, tan, None
         # frame: rotate F0 about k by a (Rodrigues on each column)
         k = self.k[i]
         F0 = self.F0[i]
@@ -578,7 +582,7 @@ class Centreline:
         if x is not None:
             return np.array([self._pt1(x)[0]])
         i, sig, ext = self._local(s)
-        pos, tan, _ = self._eval(i, sig)
+        pos, tan, _ = self._eval(i, sig, with_frame=False)
         return pos + ext[:, None] * tan
 
     def tangent(self, s):
@@ -586,7 +590,7 @@ class Centreline:
         if x is not None:
             return np.array([self._pt1(x)[1]])
         i, sig, _ = self._local(s)
-        return self._eval(i, sig)[1]
+        return self._eval(i, sig, with_frame=False)[1]
 
     def frame(self, s):
         i, sig, _ = self._local(s)
@@ -617,7 +621,7 @@ class Centreline:
             idx = np.array([i])
 
             def rhs(sig, yy, idx=idx):
-                t = self._eval(idx, np.array([sig]))[1][0]
+                t = self._eval(idx, np.array([sig]), with_frame=False)[1][0]
                 m, n = geodesy.radii(yy[0])
                 return [t[1] / (m + yy[2]), t[0] / ((n + yy[2]) * math.cos(yy[0])), t[2]]
 
@@ -664,7 +668,7 @@ class Centreline:
         d1 = np.linalg.norm(pts - p_end, axis=1)
         sig_b = np.where(inside, alpha * R, np.where(d0 <= d1, 0.0, Lj))
         sig = np.where(bend, sig_b, sig_s)
-        dist = np.linalg.norm(pts - self._eval(j, sig)[0], axis=1)
+        dist = np.linalg.norm(pts - self._eval(j, sig, with_frame=False)[0], axis=1)
         return sig, dist
 
     def _station_tree(self):

@@ -350,14 +350,19 @@ class Twin:
         getpose, getvel, getjs = p.getBasePositionAndOrientation, p.getBaseVelocity, p.getJointStates
         applyF, setM, step, applyT = p.applyExternalForce, p.setJointMotorControlArray, p.stepSimulation, p.applyExternalTorque
         WF, TQ = p.WORLD_FRAME, p.TORQUE_CONTROL
+        # setJointMotorControlArray positionally (bodyUniqueId, jointIndices, controlMode, targetPositions,
+        # targetVelocities, forces, positionGains, velocityGains, physicsClientId): in TORQUE_CONTROL pybullet
+        # parses the targets and gains but applies only the forces (pybullet.c), and the keyword form cost
+        # 0.86 us against 0.49 us per call (measured on this world)
+        Z4 = [0.0, 0.0, 0.0, 0.0]
         t0 = _time.perf_counter()
         cpu0 = _time.process_time()
         # pre-roll (not recorded): cups, arm and pendulums settle under gravity, drive off, so that the
         # log starts at rest (the sensors' zero-offset segment); settle_s = 0 starts from the placed pose
         for _ in range(int(round(cfg.settle_s / dt))):
             j0, j1, j2, j3 = getjs(b, joints, c)
-            setM(b, tq_joints, TQ, forces=[pre - k_arm * j0[0] - c_arm * j0[1], -drag * tanh(2.0 * j1[1]),
-                                            -c_pend * j2[1], -c_pend * j3[1]], physicsClientId=c)
+            setM(b, tq_joints, TQ, Z4, Z4, [pre - k_arm * j0[0] - c_arm * j0[1], -drag * tanh(2.0 * j1[1]),
+                                            -c_pend * j2[1], -c_pend * j3[1]], Z4, Z4, c)
             if roll_on:
                 pos, orn = getpose(b, c)
                 lin, ang = getvel(b, c)
@@ -429,8 +434,8 @@ class Twin:
                 if force > 0.0:
                     applyF(b, -1, (force * bx0, force * bx1, force * bx2), pos, WF, c)
             # ---- joint torques: arm spring, wheel bearing drag, pendulum damping
-            setM(b, tq_joints, TQ, forces=[pre - k_arm * j0[0] - c_arm * j0[1], -drag * tanh(2.0 * j1[1]),
-                                            -c_pend * j2[1], -c_pend * j3[1]], physicsClientId=c)
+            setM(b, tq_joints, TQ, Z4, Z4, [pre - k_arm * j0[0] - c_arm * j0[1], -drag * tanh(2.0 * j1[1]),
+                                            -c_pend * j2[1], -c_pend * j3[1]], Z4, Z4, c)
             if roll_on:
                 # roll about the body axis relative to gravity (C_nb[2,1], C_nb[2,2])
                 roll = atan2(2 * (x1 * x2 + x0 * x3), 1 - 2 * (x0 * x0 + x1 * x1))
