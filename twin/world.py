@@ -29,7 +29,10 @@ What is stepped and what collides (the cost model, see benchmarks/bench_twin.py)
   Python side (the seven pybullet calls ~7.5 us, the arithmetic and the record ~10 us). Tried and measured,
   no gain: the bore triangles in per-piece axis-aligned frames (tighter BVH boxes), articulated warm starting
   of the contact solver; 20 iterations or pybullet's friction pyramid (``twin.cone_friction = 0``) are
-  cheaper but change the run (``bench_twin.py --variants``).
+  cheaper but change the run (``bench_twin.py --variants``). perf samples of the loop (yang2012-track-v1 at
+  1 m/s, first 150 s, 2026-12-24): collision (sphere-triangle tests, BVH walk, manifolds, the per-triangle
+  collision-algorithm pool) ~33 %, multibody dynamics ~20 %, contact solver ~16 %, libm inside Bullet ~6 %,
+  the Python interpreter and the numpy record blocks ~12 %, pybullet's API and state requests ~3 %.
 
 The drive is a differential-pressure model: the force of the product on the pig's cups, along the
 pig axis, ``F = clip(Kp (v_cmd - v) + I, 0, F_max) (1 + noise)`` with ``dI/dt = Ki (v_cmd - v)``
