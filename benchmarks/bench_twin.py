@@ -18,6 +18,9 @@ after/before per case so that a drift of the machine's load hits both:
   one process (robust to load drift). ``floor_static_us`` cross-checks with a bare loop of
   stepSimulation calls on the same world after the run (pig coasting to rest at its last position).
 * **physics loop**: RTF of ``Twin.run`` (simulated s per wall s; "cpu" per CPU s of the process).
+* **in-process A/B** (with ``--before``): benchmarks/ab_twin.py runs both trees' ``Twin`` in one process, alternating
+  in 250-step blocks: the loop and step time ratios of the change itself, free of the host's swings between
+  processes, and whether the raw records are bit-identical (``--no-ab`` skips it).
 * **whole command**: ``simulate_scenario`` with the sensor logs, as ``pigtwin simulate`` runs it, split
   into setup (pipeline open), physics, truth (``make_truth``), sensors (``write_logs``) and files;
   ``rtf_command`` divides by the wall time of the whole child process (interpreter start and imports
@@ -268,6 +271,25 @@ def _proc_stat():
         return 0, 0
 
 
+def in_process_ab(common: dict, before: Path) -> dict:
+    """benchmarks/ab_twin.py on ``common`` with the before tree's code first and this tree's second: loop and
+    pybullet-step time per step of each, their ratios (after / before) and whether the raw records are identical."""
+    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1",
+               NUMBA_NUM_THREADS="1", PYTHONPATH=str(ROOT))
+    p = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "ab_twin.py"), json.dumps(common),
+                        json.dumps({"tree": str(before)}), "{}"], capture_output=True, text=True, env=env, cwd=str(ROOT))
+    rows = [json.loads(ln) for ln in p.stdout.splitlines() if ln.startswith("{")]
+    ident = [ln for ln in p.stdout.splitlines() if ln.startswith("1 ")]
+    load = [ln for ln in p.stdout.splitlines() if ln.startswith("load ")]
+    if p.returncode != 0 or len(rows) != 2 or not ident:
+        raise RuntimeError(f"ab_twin {common} failed:\n{p.stdout[-2000:]}\n{p.stderr[-4000:]}")
+    return {"common": common, "steps": rows[1]["steps"], "loop_us_before": rows[0]["loop_us"],
+            "loop_us_after": rows[1]["loop_us"], "floor_us_before": rows[0]["floor_us"],
+            "floor_us_after": rows[1]["floor_us"], "loop_ratio": rows[1]["loop_ratio"],
+            "floor_ratio": rows[1]["floor_ratio"], "raw_identical": ident[0].rstrip().endswith("identical True"),
+            "load": [float(x) for x in load[0].split()[1:3]] if load else [float("nan")] * 2}
+
+
 def compare_truth(a_path, b_path) -> dict:
     """Truth of two runs of one scenario (before/after): final arclength and pose differences."""
     import numpy as np
@@ -308,6 +330,8 @@ def main(argv=None) -> int:
     ap.add_argument("--only-variants", action="store_true", help="only the --variants runs (updates twin.json)")
     ap.add_argument("--no-breakdown", action="store_true", help="skip the solver-iteration / cost breakdown runs")
     ap.add_argument("--no-truth-compare", action="store_true", help="skip the before/after truth comparison")
+    ap.add_argument("--no-ab", action="store_true",
+                    help="skip the in-process A/B of the two trees (benchmarks/ab_twin.py, run with --before)")
     ap.add_argument("--truth-only", metavar="SCENARIO", default=None,
                     help="only run SCENARIO (as released) in both trees (needs --before) and compare the truth")
     a = ap.parse_args(argv)
@@ -398,6 +422,15 @@ def main(argv=None) -> int:
                            pipeline=str(short), max_time_s=120.0, no_sensors=True)
         c_long = run_case(ROOT, "after", name="10 km hilly head, 120 s @ 2 m/s", scenario="hilly-10km-v1",
                           max_time_s=120.0, no_sensors=True)
+    ab_rows = []
+    if a.before and not a.no_ab:
+        # the change itself: both trees' Twin in one process, alternating in 250-step blocks (benchmarks/ab_twin.py),
+        # so that the host's swings between processes (+-25 % on this shared 2-core guest) hit both alike
+        for case in cases:
+            common = {"T": case.get("max_time_s") or 0, "scenario": case["scenario"]}
+            if case.get("profile"):
+                common["v"] = case["profile"][0][1]
+            ab_rows.append(dict(case=case["name"], **in_process_ab(common, a.before)))
     sweep = [] if a.quick else dt_sweep()
     var_rows = []
     if a.variants:
@@ -414,6 +447,10 @@ def main(argv=None) -> int:
               f"in {100 * b['solver_frac_at_cap']:.0f} % of steps, median residual left {b['solver_residual_median']:.1e}; "
               f"{b['floor_step_us_1_iteration']:.0f} us collision + dynamics + one sweep) + "
               f"{b['loop_step_us'] - b['floor_step_us']:.0f} us Python and the other pybullet calls")
+    for r in ab_rows:
+        print(f"in-process A/B, {r['case']}: loop after/before {r['loop_ratio']:.3f}, pybullet step {r['floor_ratio']:.3f} "
+              f"({r['loop_us_before']:.1f} / {r['loop_us_after']:.1f} us per step; raw record "
+              f"{'bit-identical' if r['raw_identical'] else 'DIFFERS'}; load {r['load'][0]:.2f}-{r['load'][1]:.2f})")
     if truth_cmp:
         print("truth before/after (yang2012-track-v1 @ 1 m/s): " + json.dumps(truth_cmp))
     if sweep:
@@ -426,6 +463,7 @@ def main(argv=None) -> int:
     steal = (stat_end[1] - stat_start[1]) / max(1, stat_end[0] - stat_start[0])
     print(f"/proc/stat steal over the whole benchmark: {100 * steal:.2f} % of all CPU time")
     write_json_atomic(RESULTS, {"machine": mach, "steal_frac_bench": steal, "summary": table, "runs": rows, "truth_before_after": truth_cmp, "breakdown": breakdown, "variants": var_rows,
+                                "ab_in_process": ab_rows,
                                 "length_cases": [c_short, c_long], "length_ratio_10km_over_0p3km": ratio,
                                 "dt_sweep": sweep, "quick": a.quick, "before_tree": str(a.before) if a.before else None,
                                 "loadavg_1min_end": os.getloadavg()[0], "bench_wall_s": time.time() - t0})
