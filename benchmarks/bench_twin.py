@@ -449,7 +449,7 @@ def main(argv=None) -> int:
               f"{b['loop_step_us'] - b['floor_step_us']:.0f} us Python and the other pybullet calls")
     for r in ab_rows:
         print(f"in-process A/B, {r['case']}: loop after/before {r['loop_ratio']:.3f}, pybullet step {r['floor_ratio']:.3f} "
-              f"({r['loop_us_before']:.1f} / {r['loop_us_after']:.1f} us per step; raw record "
+              f"(loop before {r['loop_us_before']:.1f}, after {r['loop_us_after']:.1f} us per step; raw record "
               f"{'bit-identical' if r['raw_identical'] else 'DIFFERS'}; load {r['load'][0]:.2f}-{r['load'][1]:.2f})")
     if truth_cmp:
         print("truth before/after (yang2012-track-v1 @ 1 m/s): " + json.dumps(truth_cmp))
