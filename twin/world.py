@@ -29,7 +29,10 @@ What is stepped and what collides (the cost model, see benchmarks/bench_twin.py)
   Python side (the seven pybullet calls ~7.5 us, the arithmetic and the record ~10 us). Tried and measured,
   no gain: the bore triangles in per-piece axis-aligned frames (tighter BVH boxes), articulated warm starting
   of the contact solver; 20 iterations or pybullet's friction pyramid (``twin.cone_friction = 0``) are
-  cheaper but change the run (``bench_twin.py --variants``).
+  cheaper but change the run (``bench_twin.py --variants``). perf samples of the loop (yang2012-track-v1 at
+  1 m/s, first 150 s, 2026-12-24): collision (sphere-triangle tests, BVH walk, manifolds, the per-triangle
+  collision-algorithm pool) ~33 %, multibody dynamics ~20 %, contact solver ~16 %, libm inside Bullet ~6 %,
+  the Python interpreter and the numpy record blocks ~12 %, pybullet's API and state requests ~3 %.
 
 The drive is a differential-pressure model: the force of the product on the pig's cups, along the
 pig axis, ``F = clip(Kp (v_cmd - v) + I, 0, F_max) (1 + noise)`` with ``dI/dt = Ki (v_cmd - v)``
@@ -43,7 +46,7 @@ from __future__ import annotations
 import math
 import os
 import tempfile
-from bisect import bisect_right
+from bisect import bisect_left, bisect_right
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -85,6 +88,18 @@ def clean_stale_tmp(tmpdir: str | None = None) -> int:
         shutil.rmtree(d, ignore_errors=True)
         n += 1
     return n
+
+
+def sections_in_window(s0s, s1s, lo, hi, ordered=None) -> set[int]:
+    """Indices i of the sections with s1s[i] >= lo and s0s[i] <= hi. Sections ordered along the line (both
+    ends non-decreasing, ``ordered``; checked when None) are found by bisection, the same set as the scan
+    (tests/test_twin_speed.py); the scan over a 10 km line's 251 sections was ~1.5 us per physics step."""
+    if ordered is None:
+        ordered = all(a <= b for a, b in zip(s0s, s0s[1:])) and all(a <= b for a, b in zip(s1s, s1s[1:]))
+    if ordered:
+        a = bisect_left(s1s, lo)
+        return set(range(a, max(a, bisect_right(s0s, hi))))
+    return {i for i, (a, b) in enumerate(zip(s0s, s1s)) if b >= lo and a <= hi}
 
 
 @dataclass(frozen=True)
@@ -156,6 +171,11 @@ class Twin:
         # -1.0 %..+0.3 % on all of them at ~66 us CPU per step (the default 0.02 m threshold puts the whole
         # ring of triangles around each near-bore cup into its manifold: ~2x the step cost)
         self._loaded: dict[int, tuple[int, int]] = {}   # section index -> (body, shape)
+        self._s0s = [sec.s0 for sec in sections]
+        self._s1s = [sec.s1 for sec in sections]
+        self._sorted = all(a <= b for a, b in zip(self._s0s, self._s0s[1:])) and all(
+            a <= b for a, b in zip(self._s1s, self._s1s[1:]))        # bisection in sections_in_window
+        self.n_loaded = self.max_loaded = 0
         self._tmp = None
         if urdf_path is None:
             clean_stale_tmp()             # folders of killed runs (SIGKILL cannot be caught)
@@ -218,7 +238,9 @@ class Twin:
         """Load the sections overlapping [s - behind, s + ahead], remove the others."""
         p, c, cfg = self.p, self.c, self.cfg
         lo, hi = s - cfg.window_behind_m, s + cfg.window_ahead_m
-        want = {i for i, sec in enumerate(self.sections) if sec.s1 >= lo and sec.s0 <= hi}
+        want = sections_in_window(self._s0s, self._s1s, lo, hi, self._sorted)
+        if want == self._loaded.keys():
+            return
         for i in list(self._loaded):
             if i not in want:
                 body, shape = self._loaded.pop(i)
@@ -241,7 +263,7 @@ class Twin:
                                  physicsClientId=c)
             self._loaded[i] = (body, shape)
         self.n_loaded = len(self._loaded)
-        self.max_loaded = max(getattr(self, "max_loaded", 0), self.n_loaded)
+        self.max_loaded = max(self.max_loaded, self.n_loaded)
 
     def close(self):
         try:
@@ -324,20 +346,26 @@ class Twin:
         drag = pig.wheel_bearing_drag_nm
         r_lim = self.r_bore + 0.01
         tanh, atan2, isfinite = math.tanh, math.atan2, math.isfinite
+        nearest1 = cl.nearest_s1
         # per physics step: 3 state reads, drive force, joint torques, roll torque, step (positional
         # arguments: pybullet parses keywords ~0.4 us slower per call); the arithmetic is the same
         # expressions in the same order as before, so the trajectory is bit-identical
         getpose, getvel, getjs = p.getBasePositionAndOrientation, p.getBaseVelocity, p.getJointStates
         applyF, setM, step, applyT = p.applyExternalForce, p.setJointMotorControlArray, p.stepSimulation, p.applyExternalTorque
         WF, TQ = p.WORLD_FRAME, p.TORQUE_CONTROL
+        # setJointMotorControlArray positionally (bodyUniqueId, jointIndices, controlMode, targetPositions,
+        # targetVelocities, forces, positionGains, velocityGains, physicsClientId): in TORQUE_CONTROL pybullet
+        # parses the targets and gains but applies only the forces (pybullet.c), and the keyword form cost
+        # 0.86 us against 0.49 us per call (measured on this world)
+        Z4 = [0.0, 0.0, 0.0, 0.0]
         t0 = _time.perf_counter()
         cpu0 = _time.process_time()
         # pre-roll (not recorded): cups, arm and pendulums settle under gravity, drive off, so that the
         # log starts at rest (the sensors' zero-offset segment); settle_s = 0 starts from the placed pose
         for _ in range(int(round(cfg.settle_s / dt))):
             j0, j1, j2, j3 = getjs(b, joints, c)
-            setM(b, tq_joints, TQ, forces=[pre - k_arm * j0[0] - c_arm * j0[1], -drag * tanh(2.0 * j1[1]),
-                                            -c_pend * j2[1], -c_pend * j3[1]], physicsClientId=c)
+            setM(b, tq_joints, TQ, Z4, Z4, [pre - k_arm * j0[0] - c_arm * j0[1], -drag * tanh(2.0 * j1[1]),
+                                            -c_pend * j2[1], -c_pend * j3[1]], Z4, Z4, c)
             if roll_on:
                 pos, orn = getpose(b, c)
                 lin, ang = getvel(b, c)
@@ -409,8 +437,8 @@ class Twin:
                 if force > 0.0:
                     applyF(b, -1, (force * bx0, force * bx1, force * bx2), pos, WF, c)
             # ---- joint torques: arm spring, wheel bearing drag, pendulum damping
-            setM(b, tq_joints, TQ, forces=[pre - k_arm * j0[0] - c_arm * j0[1], -drag * tanh(2.0 * j1[1]),
-                                            -c_pend * j2[1], -c_pend * j3[1]], physicsClientId=c)
+            setM(b, tq_joints, TQ, Z4, Z4, [pre - k_arm * j0[0] - c_arm * j0[1], -drag * tanh(2.0 * j1[1]),
+                                            -c_pend * j2[1], -c_pend * j3[1]], Z4, Z4, c)
             if roll_on:
                 # roll about the body axis relative to gravity (C_nb[2,1], C_nb[2,2])
                 roll = atan2(2 * (x1 * x2 + x0 * x3), 1 - 2 * (x0 * x0 + x1 * x1))
@@ -437,7 +465,7 @@ class Twin:
                 events.append({"time_s": tnow, "event": "left_bore", "arclength_m": s, "value": float("nan"),
                                "detail": "numerical failure: non-finite pig state"})
                 break
-            s = float(cl.nearest_s((pos,), s_hint=s)[0])
+            s = nearest1(pos, s)                 # = float(cl.nearest_s((pos,), s_hint=s)[0]), bit for bit
             s_track.append((tnow, s))
             c0, tg = cl._pt1(s)                  # centreline point and tangent (what position/tangent return)
             dv0, dv1, dv2 = pos[0] - c0[0], pos[1] - c0[1], pos[2] - c0[2]
