@@ -12,6 +12,37 @@ ends, the bend's start and end are where kappa crosses half of the run's peak; i
 angle between the tangents just outside the run, its radius length / angle, and its plane roll
 ``atan2(dt . u0, dt . l0)`` (0 left, pi/2 up, pi right, -pi/2 down; as in the pipeline spec) with
 ``dt = t_after - t_before`` and the frame (l0, u0) at the start.
+
+Noisy attitude (issue 16). On a filter's attitude the curvature at the 0.2 m scale is noisy (the
+seed's forward UKF on yang2012-track-v1: 0.007 1/m mean on the straights, a 36.5 m bend's 0.0274 1/m
+reading 0.003-0.048), so a long bend dipped under the threshold and came out as 4 pieces whose
+angles were integrals of pieces (bends_found 7 for 2 true bends, angle error RMS 88 deg). Rules now:
+
+- threshold: ``1 / max_radius_m`` (100 m: a bend of larger radius is no bend a pig reports; the
+  specs' largest is the seed track's 36.5 m loop) or, when the gyro's angle random walk N is given,
+  5 sigma of what N alone puts on the curvature read over the smoothing window w at the line's
+  median speed v, ``5 N / sqrt(w v)``, whichever is larger (yang2012-mems, N = 3 deg/sqrt(h),
+  w = 0.2 m: 0.0097 1/m at 1 m/s, 0.0137 1/m at 0.5 m/s);
+- a gap between two runs that bend in the same plane (within ``plane_split_deg``) is bridged when
+  it is shorter than ``bridge_m`` (1 m, about 3 D: the shortest straight the specs put between two
+  bends is 2 m, between the family's vertical pairs, which bend in opposite planes; two bends of
+  one plane with no straight between them are one bend) or when it is not straight: the tangent
+  turns across it by at least half of what the runs' mean curvature would turn it (a straight
+  between two bends turns by the dogleg and the noise only). The seed's UKF holds its heading
+  still for 0.35-0.85 m inside the loop bends (0.15-0.19 deg of turn where 0.3-0.75 deg were due),
+  so the length rule is the one that joins them there;
+- a lone bend's angle is the angle between the mean tangents of the straights on either side
+  (up to ``straight_m`` each, never into the next bend's window), its plane roll the direction of
+  its mean curvature vector (left, up) (a 180 degree bend has ``t_after - t_before`` along the
+  tangent, whose roll is undefined: the seed track's second loop bend came out 'right');
+- a run split into bends of different planes stays one bend unless every piece is at least
+  ``min_split_m`` (1 m) long: the pig (pipelines/pigs/default.yaml: a 0.6 m rigid body, cups 0.5 m
+  apart, 3 mm radial play) averages the bore over its length, so a bend shorter than that in another
+  plane cannot be resolved; what came out were the elbows' exit transients (bends-v1-1mps-v2, EKF
+  smoother: 3-11 deg 'roll' pieces 0.2-0.5 m long after every 90 deg elbow). No pipeline spec here
+  has touching bends of different planes shorter than that (the sensors example line's are >= 8 m);
+- half-height of a bend longer than 4 smoothing windows is half the median curvature of its
+  interior (the maximum of a noisy plateau overstates it and shrinks the bend).
 """
 from __future__ import annotations
 
@@ -21,7 +52,7 @@ import numpy as np
 
 from navcore import geodesy as geo
 
-__all__ = ["curvature_profile", "detect_bends", "tangent_from_attitude", "DIRECTIONS"]
+__all__ = ["curvature_profile", "detect_bends", "detection_threshold", "tangent_from_attitude", "DIRECTIONS"]
 
 MAX_STATIONS = 500_000
 _trapz = getattr(np, "trapezoid", None) or np.trapz  # numpy >= 2 / 1.26
@@ -257,14 +288,85 @@ def _bend_extent(prof, bounds, j, half):
     return s0, s1
 
 
+def detection_threshold(profile: dict, max_radius_m: float = 100.0, gyro_arw_radps_rthz: float | None = None,
+                        n_sigma: float = 5.0) -> float:
+    """Curvature threshold [1/m]: ``max(1 / max_radius_m, n_sigma N / sqrt(w v))`` (module docstring).
+
+    ``w`` is the profile's smoothing window, ``v`` the median speed over the stations (arclength step
+    over time step; 0.05 m/s when the line is too slow to tell). Without N the geometric bound alone.
+    """
+    th = 1.0 / max_radius_m
+    if gyro_arw_radps_rthz is None or not gyro_arw_radps_rthz > 0:
+        return th
+    s, t = np.asarray(profile["s_m"], float), np.asarray(profile["time_s"], float)
+    ds, dt = np.diff(s), np.diff(t)
+    ok = dt > 0
+    v = float(np.median(ds[ok] / dt[ok])) if ok.any() else 0.0
+    w = float(profile.get("smooth_m", 0.2))
+    return max(th, n_sigma * gyro_arw_radps_rthz / math.sqrt(w * max(v, 0.05)))
+
+
+def _unit(v):
+    n = float(np.linalg.norm(v))
+    return v / n if n > 0 else v
+
+
+def _mean_tangent(tang, lo, hi):
+    """Unit mean of the tangents lo..hi (inclusive, clipped to the profile)."""
+    lo, hi = max(0, lo), min(len(tang) - 1, hi)
+    return _unit(np.mean(tang[lo:hi + 1], axis=0)) if hi >= lo else _unit(tang[max(0, min(lo, len(tang) - 1))])
+
+
+def _run_vector(prof, lo, hi):
+    return np.array([np.mean(prof["kappa_left_1pm"][lo:hi + 1]), np.mean(prof["kappa_up_1pm"][lo:hi + 1])])
+
+
+def _bridge_bent_gaps(runs, prof, step, max_dev, bridge_m=1.0, near_m=2.0):
+    """Join consecutive runs whose gap keeps turning like the runs on either side (module docstring)."""
+    if len(runs) < 2:
+        return runs
+    s, tang = prof["s_m"], prof["tangent"]
+    near = max(1, int(round(near_m / step)))
+    out = [list(runs[0])]
+    for r in runs[1:]:
+        a0, a1 = out[-1]
+        b0, b1 = r
+        va, vb = _run_vector(prof, max(a0, a1 - near), a1), _run_vector(prof, b0, min(b1, b0 + near))
+        dphi = abs(math.remainder(math.atan2(va[1], va[0]) - math.atan2(vb[1], vb[0]), 2 * math.pi))
+        turn = math.acos(max(-1.0, min(1.0, float(tang[a1] @ tang[b0]))))
+        expect = 0.5 * (np.hypot(*va) + np.hypot(*vb)) * float(s[b0] - s[a1])
+        if dphi < max_dev and (float(s[b0] - s[a1]) <= bridge_m or turn >= 0.5 * expect):
+            out[-1][1] = b1
+        else:
+            out.append(list(r))
+    return out
+
+
+def _lone_bend(prof, i0, i1, a, b, lim, n_avg):
+    """Angle (mean tangents of the straights either side) and plane roll (mean curvature vector)."""
+    tang = prof["tangent"]
+    t0 = _mean_tangent(tang, max(lim[0], a - n_avg), a)
+    t1 = _mean_tangent(tang, b, min(lim[1], b + n_avg))
+    ang = math.acos(max(-1.0, min(1.0, float(t0 @ t1))))
+    vec = _run_vector(prof, i0, i1)
+    roll = math.atan2(float(vec[1]), float(vec[0]))
+    if roll <= -math.pi + 1e-9:
+        roll = math.pi
+    return ang, roll
+
+
 def detect_bends(solution_table, *, max_radius_m: float = 100.0, min_angle_deg: float = 2.0,
                  ds_m: float = 0.05, smooth_m: float = 0.2, merge_m: float = 0.3, plane_split_deg: float = 35.0,
-                 profile: dict | None = None) -> dict:
+                 profile: dict | None = None, gyro_arw_radps_rthz: float | None = None,
+                 straight_m: float = 1.0, bridge_m: float = 1.0, min_split_m: float = 1.0) -> dict:
     """Bends found in a solution (navcore 'solution' table) as a navcore 'bends' table dict.
 
     Adjacent bends in different planes (e.g. a sag bend running straight into a horizontal bend)
     are separated where the bend plane, ``atan2(kappa_up, kappa_left)``, departs from the running
-    mean of the current bend by more than ``plane_split_deg``.
+    mean of the current bend by more than ``plane_split_deg``. ``gyro_arw_radps_rthz`` (the IMU
+    datasheet's angle random walk) raises the threshold to 5 sigma of its curvature noise;
+    ``straight_m`` is how much of each neighbouring straight gives a lone bend's end tangents.
+    A plane split is kept only when every piece is at least ``min_split_m`` long (module docstring).
     """
     prof = profile if profile is not None else curvature_profile(solution_table, ds_m=ds_m, smooth_m=smooth_m)
     s, k = prof["s_m"], prof["curvature_1pm"]
@@ -272,23 +374,37 @@ def detect_bends(solution_table, *, max_radius_m: float = 100.0, min_angle_deg: 
     n = len(s)
     step = float(s[1] - s[0]) if n > 1 else ds_m
     pad = max(1, int(round(prof.get("smooth_m", smooth_m) / step)))
+    n_avg = max(1, int(round(straight_m / step)))
     names = ("bend_id", "s_start_m", "s_end_m", "angle_rad", "radius_m", "direction", "plane_roll_rad",
              "start_e_m", "start_n_m", "start_u_m", "end_e_m", "end_n_m", "end_u_m")
     cols = {c: [] for c in names}
     max_dev = math.radians(plane_split_deg)
-    for i0, i1 in _curvature_runs(k, step, max_radius_m, merge_m):
+    thr = detection_threshold(prof, max_radius_m, gyro_arw_radps_rthz)
+    runs = _bridge_bent_gaps(_curvature_runs(k, step, 1.0 / thr, merge_m), prof, step, max_dev, bridge_m)
+    for r_i, (i0, i1) in enumerate(runs):
         a, b = max(0, i0 - pad), min(n - 1, i1 + pad)
+        # the straights either side end where the neighbouring bends' windows begin
+        lim = (runs[r_i - 1][1] + pad if r_i > 0 else 0, runs[r_i + 1][0] - pad if r_i + 1 < len(runs) else n - 1)
         cuts, vec = _plane_cuts(prof, phi, i0, i1, pad, max_dev)
+        if len(cuts) > 1 and min(np.diff(np.r_[cuts, i1 + 1])) * step < min_split_m:
+            cuts = [i0]
         bounds = [a] + cuts[1:] + [b + 1]
         single = len(bounds) == 2
         for j in range(len(bounds) - 1):
-            ang, roll = _bend_angle_roll(prof, phi, bounds, j, single, a, b, step)
+            if single:
+                ang, roll = _lone_bend(prof, i0, i1, a, b, lim, n_avg)
+            else:
+                ang, roll = _bend_angle_roll(prof, phi, bounds, j, single, a, b, step)
             if math.degrees(ang) < min_angle_deg:
                 continue
-            # half the plateau: the run's peak for a lone bend, the sub-bend's own mean curvature
-            # (away from its junctions) when bends touch
+            # half the plateau: the run's peak (the median of its interior when it is long) for a lone
+            # bend, the sub-bend's own mean curvature (away from its junctions) when bends touch
             seg_k = k[bounds[j]:bounds[j + 1]]
-            half = 0.5 * (float(seg_k.max()) if single else float(np.hypot(*vec[j])))
+            if single:
+                inner = k[i0 + 2 * pad:i1 - 2 * pad + 1] if i1 - i0 > 8 * pad else seg_k
+                half = 0.5 * (float(np.median(inner)) if i1 - i0 > 8 * pad else float(seg_k.max()))
+            else:
+                half = 0.5 * float(np.hypot(*vec[j]))
             s0, s1 = _bend_extent(prof, bounds, j, half)
             if cols["s_end_m"] and s0 <= cols["s_end_m"][-1]:
                 s0 = cols["s_end_m"][-1] + 1e-6

@@ -211,34 +211,51 @@ def error_vs_distance(truth: dict, sol: dict) -> dict:
     return out
 
 
-def score_bends(true_bends: dict, found: dict, *, tol_m: float | None = None) -> dict:
-    """Match detected bends to labelled bends by overlap of arclength intervals (centres within tol)."""
-    n_true = len(true_bends.get("bend_id", []))
-    n_found = len(found.get("bend_id", [])) if found else 0
-    if n_true == 0 and n_found == 0:
+# Bends scored (issue 16): a labelled bend of at least BEND_MIN_ANGLE_DEG must be found (recall); a
+# detected bend must match a labelled bend (precision), but one matched to a labelled bend below it (the
+# family's 1-3 deg field bends, under the issue's 3 deg floor) counts neither way. Match: midpoints within
+# half the labelled bend's length + 2 m, nearest first. Angle error: |found| - |true| angle; location
+# error: the distance between the midpoints in chainage.
+BEND_MIN_ANGLE_DEG = 3.0
+
+
+def score_bends(true_bends: dict, found: dict, *, tol_m: float | None = None,
+                min_angle_deg: float = BEND_MIN_ANGLE_DEG) -> dict:
+    """Match detected bends to labelled bends by their midpoints (see BEND_MIN_ANGLE_DEG above)."""
+    n_all = len(true_bends.get("bend_id", []))
+    n_found_all = len(found.get("bend_id", [])) if found else 0
+    if n_all == 0 and n_found_all == 0:
         return {"bend_precision": float("nan"), "bend_recall": float("nan"), "bends_true": 0, "bends_found": 0}
-    tc = 0.5 * (np.asarray(true_bends["s_start_m"]) + np.asarray(true_bends["s_end_m"]))
-    tl = np.asarray(true_bends["s_end_m"]) - np.asarray(true_bends["s_start_m"])
-    used = np.zeros(n_true, bool)
+    tc = 0.5 * (np.asarray(true_bends["s_start_m"], float) + np.asarray(true_bends["s_end_m"], float))
+    tl = np.asarray(true_bends["s_end_m"], float) - np.asarray(true_bends["s_start_m"], float)
+    scored = np.degrees(np.abs(np.asarray(true_bends["angle_rad"], float))) >= min_angle_deg - 1e-9
+    used = np.zeros(n_all, bool)
     matches = []
-    if n_found:
-        fc = 0.5 * (np.asarray(found["s_start_m"]) + np.asarray(found["s_end_m"]))
-        for j in range(n_found):
+    n_dont_care = 0
+    if n_found_all:
+        fc = 0.5 * (np.asarray(found["s_start_m"], float) + np.asarray(found["s_end_m"], float))
+        for j in np.argsort(fc):
             d = np.abs(tc - fc[j])
-            lim = (0.5 * tl + 2.0) if tol_m is None else np.full(n_true, tol_m)
+            lim = (0.5 * tl + 2.0) if tol_m is None else np.full(n_all, tol_m)
             cand = np.where((d <= lim) & ~used)[0]
             if cand.size:
                 i = cand[np.argmin(d[cand])]
                 used[i] = True
-                matches.append((i, j, d[i]))
-    tp = len(matches)
+                if scored[i]:
+                    matches.append((i, j, d[i]))
+                else:
+                    n_dont_care += 1
+    n_true, n_found, tp = int(scored.sum()), n_found_all - n_dont_care, len(matches)
     out = {"bends_true": n_true, "bends_found": n_found, "bends_matched": tp,
+           "bends_below_min_angle": int(n_all - n_true), "bend_min_angle_deg": float(min_angle_deg),
            "bend_precision": float(tp / n_found) if n_found else float("nan"),
            "bend_recall": float(tp / n_true) if n_true else float("nan")}
     if matches:
-        ae = [abs(abs(found["angle_rad"][j]) - abs(true_bends["angle_rad"][i])) for i, j, _ in matches]
+        ae = [abs(float(found["angle_rad"][j])) - abs(float(true_bends["angle_rad"][i])) for i, j, _ in matches]
         out["bend_angle_error_rms_deg"] = float(np.rad2deg(np.sqrt(np.mean(np.square(ae)))))
         out["bend_location_error_rms_m"] = float(np.sqrt(np.mean([d**2 for _, _, d in matches])))
+        out["_angle_err"] = [float(a) for a in ae]
+        out["_loc_err"] = [float(d) for _, _, d in matches]
     return out
 
 
