@@ -430,3 +430,110 @@ def detect_bends(solution_table, *, max_radius_m: float = 100.0, min_angle_deg: 
         else:
             out[c] = np.asarray(v, dtype=float)
     return out
+
+
+def _running_max(x, n):
+    """Max of x over a centred window of 2 n + 1 samples."""
+    if n < 1 or len(x) == 0:
+        return x.copy()
+    from numpy.lib.stride_tricks import sliding_window_view
+    xp = np.concatenate([np.full(n, x[0]), x, np.full(n, x[-1])])
+    return sliding_window_view(xp, 2 * n + 1).max(axis=1)
+
+
+def line_distance(solution_table, odo_time_s, odo_distance_m, *, window_s: float = 5.0, bin_s: float = 1.0):
+    """Distance travelled along the line at the solution's times [m], from the launch.
+
+    The speed is the solution's velocity along its own tangent, held between the odometer's speed (a
+    wheel slips or lifts off; it does not roll faster than its contact point: sensors/odometer.py, and
+    a wheel on a bore wall that skids in an elbow under-reads) and the fastest odometer speed within
+    ``window_s`` either side (the pig's speed changes over seconds; a filter whose velocity runs away
+    at an unobservable stretch cannot take the chainage with it). Both odometer speeds are distances
+    over ``bin_s`` bins (weld shocks and wheel bounce average out)."""
+    t = np.asarray(solution_table["time_s"], float)
+    to, do = np.asarray(odo_time_s, float), np.asarray(odo_distance_m, float)
+    od = np.interp(t, to, do)
+    if len(t) < 3 or t[-1] - t[0] < 2 * bin_s:
+        return od - od[0]
+    edges = np.arange(t[0], t[-1] + bin_s, bin_s)
+    v_bin = np.diff(np.interp(edges, to, do)) / bin_s
+    cap_bin = _running_max(v_bin, max(1, int(round(window_s / bin_s))))
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    v_odo = np.maximum(np.interp(t, centres, v_bin), 0.0)
+    cap = np.interp(t, centres, cap_bin)
+    tang = tangent_from_attitude(solution_table["heading_rad"], solution_table["pitch_rad"])
+    vel = np.stack([np.asarray(solution_table[c], float) for c in ("vel_e_mps", "vel_n_mps", "vel_u_mps")], axis=1)
+    v = np.clip(np.sum(vel * tang, axis=1), v_odo, np.maximum(cap, v_odo))
+    return np.r_[0.0, np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))]
+
+
+def _body_x_track(imu_t, dtheta, k0, k1, sol):
+    """Body x at IMU samples k0..k1 in the body frame at k0 (gyro increments, Earth rate and the
+    solution's gyro bias removed): the pig's own rotation, without the filter's corrections."""
+    from navcore.rotations import dcm_from_quat
+
+    ts = np.asarray(sol["time_s"], float)
+    tk = imu_t[k0:k1 + 1]
+    dth = np.array(dtheta[k0 + 1:k1 + 1], float)
+    dt = np.diff(tk)[:, None]
+    if "gyro_bias_x_radps" in sol:
+        dth -= np.stack([np.interp(tk[1:], ts, np.asarray(sol[f"gyro_bias_{a}_radps"], float)) for a in "xyz"], 1) * dt
+    q = np.stack([np.interp(tk[1:], ts, np.asarray(sol[c], float)) for c in ("q_x", "q_y", "q_z", "q_w")], 1)
+    c_nb = dcm_from_quat(q / np.linalg.norm(q, axis=1, keepdims=True))
+    lat = np.interp(tk[1:], ts, np.asarray(sol["lat_rad"], float))
+    dth -= np.einsum("kji,kj->ki", c_nb, geo.earth_rate_n(lat)) * dt
+    ang = np.linalg.norm(dth, axis=1)
+    ax = dth / np.maximum(ang, 1e-300)[:, None]
+    s_, c_ = np.sin(ang)[:, None, None], (1 - np.cos(ang))[:, None, None]
+    kx = np.zeros((len(ang), 3, 3))
+    kx[:, 0, 1], kx[:, 0, 2], kx[:, 1, 2] = -ax[:, 2], ax[:, 1], -ax[:, 0]
+    kx[:, 1, 0], kx[:, 2, 0], kx[:, 2, 1] = ax[:, 2], -ax[:, 1], ax[:, 0]
+    inc = np.eye(3) + s_ * kx + c_ * (kx @ kx)
+    r = np.eye(3)
+    out = np.empty((len(tk), 3))
+    out[0] = (1.0, 0.0, 0.0)
+    for i in range(len(ang)):
+        r = r @ inc[i]
+        out[i + 1] = r[:, 0]
+    return out
+
+
+def gyro_bend_angles(bends: dict, prof: dict, sol, imu_t, dtheta, *, straight_m: float = 1.0) -> dict:
+    """Each bend's angle (and plane roll) from the gyros across it: the angle between the pig's mean
+    body x over ``straight_m`` before the bend and over ``straight_m`` after it (never into the
+    neighbouring bends), both carried into one frame by integrating the gyro increments (bias and Earth
+    rate removed); the plane from that change with the solution's attitude at the window start. A
+    filter's attitude through an elbow carries its corrections (pendulum and NHC rows that do not hold
+    in a tight vertical bend) into the angle; the gyros over a few seconds do not (module docstring)."""
+    n = len(bends["bend_id"])
+    if n == 0:
+        return bends
+    from navcore.rotations import dcm_from_quat
+
+    s, tp = prof["s_m"], prof["time_s"]
+    imu_t = np.asarray(imu_t, float)
+    ts = np.asarray(sol["time_s"], float)
+    out = {k: np.array(v, copy=True) for k, v in bends.items()}
+    s0s, s1s = np.asarray(bends["s_start_m"], float), np.asarray(bends["s_end_m"], float)
+    for i in range(n):
+        lo = max(s[0], s0s[i] - straight_m, (s1s[i - 1] if i > 0 else -np.inf))
+        hi = min(s[-1], s1s[i] + straight_m, (s0s[i + 1] if i + 1 < n else np.inf))
+        t_lo, t0, t1, t_hi = np.interp([lo, s0s[i], s1s[i], hi], s, tp)
+        k_lo, k0, k1, k_hi = np.searchsorted(imu_t, [t_lo, t0, t1, t_hi])
+        k_hi = min(k_hi, len(imu_t) - 1)
+        if not (k_lo < k0 <= k1 < k_hi):
+            continue
+        x = _body_x_track(imu_t, dtheta, k_lo, k_hi, sol)
+        xa, xb = _unit(x[:k0 - k_lo + 1].mean(axis=0)), _unit(x[k1 - k_lo:].mean(axis=0))
+        out["angle_rad"][i] = math.acos(max(-1.0, min(1.0, float(xa @ xb))))
+        q = np.array([np.interp(imu_t[k_lo], ts, np.asarray(sol[c], float)) for c in ("q_x", "q_y", "q_z", "q_w")])
+        c_nb = dcm_from_quat(q / np.linalg.norm(q))
+        ta, d = c_nb @ xa, c_nb @ (xb - xa)
+        left, up = _frame(ta[None, :])
+        roll = math.atan2(float(d @ up[0]), float(d @ left[0]))
+        if out["angle_rad"][i] < math.radians(170.0):   # a U-turn's t_after - t_before has no plane
+            out["plane_roll_rad"][i] = math.pi if roll <= -math.pi + 1e-9 else roll
+            out["direction"][i] = _direction_name(out["plane_roll_rad"][i])
+        if out["angle_rad"][i] > 0:
+            out["radius_m"][i] = (s1s[i] - s0s[i]) / out["angle_rad"][i]
+    return out
