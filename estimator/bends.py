@@ -537,3 +537,31 @@ def gyro_bend_angles(bends: dict, prof: dict, sol, imu_t, dtheta, *, straight_m:
         if out["angle_rad"][i] > 0:
             out["radius_m"][i] = (s1s[i] - s0s[i]) / out["angle_rad"][i]
     return out
+
+
+def bends_from_logs(solution_table, logs, *, gyro_arw_radps_rthz: float | None = None, gyro_angles: bool = True,
+                    smooth_m: float = 0.2) -> tuple[dict, dict]:
+    """(bends table, curvature profile) of a solution with its logs (estimator.io.Logs), arclength from launch.
+
+    The line distance is ``line_distance`` (odometer + the solution's speed) when the logs have an
+    odometer; the detection threshold uses the gyro's angle random walk (``gyro_arw_radps_rthz``, else
+    the log's IMU datasheet in meta.json, else the geometric bound alone); with ``gyro_angles`` each
+    bend's angle and plane come from the gyros across it (``gyro_bend_angles``)."""
+    from .io import imu_arrays
+
+    sol = solution_table
+    odo = getattr(logs, "odometer", None)
+    if odo is not None and len(odo.get("time_s", [])) > 1:
+        sol = dict(sol, arclength_m=line_distance(sol, odo["time_s"], odo["odo_distance_m"]))
+    if gyro_arw_radps_rthz is None:
+        from .datasheet import datasheet_from_meta
+
+        ds = datasheet_from_meta(getattr(logs, "meta", None) or {})
+        if ds is not None and ds.gyro.get("arw_deg_rth"):
+            gyro_arw_radps_rthz = math.radians(float(ds.gyro["arw_deg_rth"])) / 60.0
+    prof = curvature_profile(sol, smooth_m=smooth_m)
+    bends = detect_bends(sol, profile=prof, gyro_arw_radps_rthz=gyro_arw_radps_rthz)
+    if gyro_angles and len(bends["bend_id"]) and "q_w" in sol:
+        t, dth, _ = imu_arrays(logs)
+        bends = gyro_bend_angles(bends, prof, sol, t, dth)
+    return bends, prof

@@ -35,6 +35,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--rate-hz", type=float, default=100.0, help="output rate of a --no-aiding solution [Hz]")
     p.add_argument("--spacing-m", type=float, default=0.5, help="station spacing of the GIS exports [m]")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (also off when stderr is not a terminal)")
+    add_bend_arguments(p)
+
+
+def add_bend_arguments(p: argparse.ArgumentParser) -> None:
+    """Issue 16: bend detection and the bending-strain profile (docs/estimator-io.md)."""
+    p.add_argument("--no-bends", action="store_true", help="no bend detection (no bends.parquet, no bend points)")
+    p.add_argument("--no-gyro-bend-angles", action="store_true",
+                   help="bend angles from the solution's attitude instead of the gyros across each bend")
+    p.add_argument("--no-strain", action="store_true", help="no bending-strain profile (no strain.parquet)")
+    p.add_argument("--pipe-od-m", type=float, default=None,
+                   help="pipe outer diameter for the bending strain [m] (default: meta.json pipe_outer_diameter_m, "
+                        "else 0.3239 m, NPS 12)")
 
 
 class _FilterProgress:
@@ -86,6 +98,51 @@ def _check_finite(table: dict, what: str) -> None:
                              "check the IMU units/axes and the initial state", field=k)
 
 
+def _bends_and_strain(args, logs, table, out, info):
+    """bends (or None with --no-bends), curvature.csv and strain.parquet (unless --no-strain), in pipeline
+    chainage when the log says where the pig started; returns (bends, profile)."""
+    import io
+
+    import numpy as np
+
+    from navcore.schema import write_table, write_text_atomic
+
+    from .bends import bends_from_logs
+    from .io import meta_value
+    from .strain import DEFAULT_OD_M, strain_profile
+
+    arw = None
+    noise = getattr(args, "_noise_model", None)
+    if noise is not None:
+        arw = noise.gyro_arw_radps_rthz
+    bends, prof = bends_from_logs(table, logs, gyro_arw_radps_rthz=arw,
+                                  gyro_angles=not getattr(args, "no_gyro_bend_angles", False))
+    chainage0 = meta_value(logs.meta, "launch_chainage", "m", 0.0)
+    if chainage0:
+        for c in ("s_start_m", "s_end_m"):
+            bends[c] = bends[c] + chainage0
+        prof = dict(prof, s_m=prof["s_m"] + chainage0)
+        info["launch_chainage_m"] = chainage0
+    # the curvature profile at the GIS station spacing (at most 0.1 m): s, |kappa|, its left/up parts
+    ds = float(prof["s_m"][1] - prof["s_m"][0]) if len(prof["s_m"]) > 1 else 1.0
+    step = max(1, int(round(min(args.spacing_m, 0.1) / ds))) if args.spacing_m > 0 else 1
+    cols = [prof[c][::step] for c in ("s_m", "curvature_1pm", "kappa_left_1pm", "kappa_up_1pm", "time_s")]
+    buf = io.StringIO()
+    buf.write("s_m,curvature_1pm,kappa_left_1pm,kappa_up_1pm,time_s\n")
+    np.savetxt(buf, np.column_stack(cols), fmt=["%.3f", "%.6g", "%.6g", "%.6g", "%.4f"], delimiter=",")
+    out.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(out / "curvature.csv", buf.getvalue())
+    if not getattr(args, "no_strain", False):
+        od = args.pipe_od_m if getattr(args, "pipe_od_m", None) is not None else \
+            meta_value(logs.meta, "pipe_outer_diameter", "m", None) or DEFAULT_OD_M
+        if not (math.isfinite(od) and 0 < od <= 5.0):
+            raise InputError(f"must be a pipe outer diameter in (0, 5] m, got {od}", field="--pipe-od-m")
+        st = strain_profile(prof, od)
+        write_table(out / "strain.parquet", "strain", st, metadata={"outer_diameter_m": float(od)})
+        info["strain"] = {"outer_diameter_m": float(od), "max_total": float(np.max(st["strain_total"]))}
+    return (None if getattr(args, "no_bends", False) else bends), prof
+
+
 def run(args) -> int:
     import io
 
@@ -93,7 +150,6 @@ def run(args) -> int:
 
     from navcore.schema import write_json_atomic, write_text_atomic
 
-    from .bends import curvature_profile, detect_bends
     from .export import write_solution
     from .init import initialize
     from .io import DEFAULT_MAX_GAP_S, imu_arrays, load_logs
@@ -103,12 +159,16 @@ def run(args) -> int:
         v = getattr(args, name)
         if v is not None and not (math.isfinite(v) and v >= 0):
             raise InputError(f"must be a non-negative number, got {v}", field=f"--{name.replace('_', '-')}")
+    od = getattr(args, "pipe_od_m", None)
+    if od is not None and not (math.isfinite(od) and 0 < od <= 5.0):
+        raise InputError(f"must be a pipe outer diameter in (0, 5] m, got {od}", field="--pipe-od-m")
     if args.rate_hz is not None and args.rate_hz <= 0:
         raise InputError("must be positive", field="--rate-hz")
     from navcore.schema import check_out_dir
 
     out = check_out_dir(args.out)
     noise = _noise(args.noise)
+    args._noise_model = noise
     logs = load_logs(args.logs, calibration=args.calibration,
                      max_gap_s=DEFAULT_MAX_GAP_S if args.max_gap_s is None else args.max_gap_s,
                      static_s=args.static_s)
@@ -161,35 +221,16 @@ def run(args) -> int:
 
         info["health"] = health_report(sol)
     _check_finite(table, "solution")
-    prof = curvature_profile(table)
-    bends = detect_bends(table, profile=prof)
-    # bends and the curvature profile in pipeline chainage when the log says where the pig started
-    from .io import meta_value
-
-    chainage0 = meta_value(logs.meta, "launch_chainage", "m", 0.0)
-    if chainage0:
-        for c in ("s_start_m", "s_end_m"):
-            bends[c] = bends[c] + chainage0
-        prof = dict(prof, s_m=prof["s_m"] + chainage0)
-        info["launch_chainage_m"] = chainage0
-    # the curvature profile at the GIS station spacing (at most 0.1 m): s, |kappa|, its left/up parts
-    ds = float(prof["s_m"][1] - prof["s_m"][0]) if len(prof["s_m"]) > 1 else 1.0
-    step = max(1, int(round(min(args.spacing_m, 0.1) / ds))) if args.spacing_m > 0 else 1
-    cols = [prof[c][::step] for c in ("s_m", "curvature_1pm", "kappa_left_1pm", "kappa_up_1pm", "time_s")]
-    buf = io.StringIO()
-    buf.write("s_m,curvature_1pm,kappa_left_1pm,kappa_up_1pm,time_s\n")
-    np.savetxt(buf, np.column_stack(cols), fmt=["%.3f", "%.6g", "%.6g", "%.6g", "%.4f"], delimiter=",")
-    out.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(out / "curvature.csv", buf.getvalue())
+    bends, prof = _bends_and_strain(args, logs, table, out, info)
     meta = {"source": str(logs.source), "format": logs.format, "mode": info["mode"]}
     paths = write_solution(out, table, bends=bends, metadata=meta, spacing_m=args.spacing_m)
     info["outputs"] = {k: str(v) for k, v in paths.items()}
-    info["bends_found"] = int(len(bends["bend_id"]))
+    info["bends_found"] = int(len(bends["bend_id"])) if bends is not None else None
     info["length_m"] = float(table["arclength_m"][-1] - table["arclength_m"][0])
     info["runtime_s"] = time.perf_counter() - t_start
     write_json_atomic(out / "estimate.json", info)
     print(f"pigtwin estimate: {logs.format} log, {len(t)} IMU samples, {info['mode']}: "
-          f"{info['length_m']:.1f} m, {info['bends_found']} bends -> {out} ({info['runtime_s']:.1f} s)")
+          f"{info['length_m']:.1f} m, {info['bends_found'] if bends is not None else 'no'} bends -> {out} ({info['runtime_s']:.1f} s)")
     h = info.get("health")
     if h is not None and h["verdict"] != "ok":
         from .health import EXIT_HEALTH_FAILED, one_line

@@ -202,6 +202,19 @@ BENDS = _register(Table(
     time_column="s_start_m",
 ))
 
+# issue 16: the bending-strain profile along the line (estimator.strain), as in-line inspection reports give it
+STRAIN = _register(Table(
+    "strain",
+    (_f("s_m", "m", "chainage (arclength)"), _f("time_s", "s", "time the pig passed"),
+     _f("kappa_h_1pm", "1/m", "horizontal curvature (towards the pipe's left positive)"),
+     _f("kappa_v_1pm", "1/m", "vertical curvature (towards up positive)"),
+     _f("strain_h", "1", "horizontal bending strain kappa_h x outer radius (x 100 for %)"),
+     _f("strain_v", "1", "vertical bending strain kappa_v x outer radius"),
+     _f("strain_total", "1", "total bending strain hypot(strain_h, strain_v)")),
+    "Bending-strain profile: curvature x pipe outer radius along the line.",
+    time_column="s_m",
+))
+
 WELDS = _register(Table(
     "welds",
     (_i("weld_id", "1", "weld number"), _f("s_m", "m", "arclength"), _f("bead_height_m", "m", "bead height")),

@@ -58,13 +58,24 @@ def _step(msg):
     print(f"[{time.strftime('%H:%M:%S')}] {msg}", file=sys.stderr, flush=True)
 
 
+def _write_strain(est: Path, prof: dict, chainage0: float, logs) -> None:
+    """est/strain.parquet (issue 16): the bending strain along the line, outer diameter as `pigtwin estimate`."""
+    from estimator.io import meta_value
+    from estimator.strain import DEFAULT_OD_M, strain_profile
+    from navcore.schema import write_table
+
+    od = meta_value(logs.meta, "pipe_outer_diameter", "m", None) or DEFAULT_OD_M
+    st = strain_profile(dict(prof, s_m=prof["s_m"] + chainage0), od)
+    write_table(est / "strain.parquet", "strain", st, metadata={"outer_diameter_m": float(od)})
+
+
 def estimate_run(out: Path, est_cfg: dict, *, log=_step, logs_dir: Path | None = None, progress: bool = False) -> dict:
     """Run the estimator on ``logs_dir`` (default DIR/logs) and write DIR/estimate/* and DIR/solution.*
     (GeoJSON/KML with the bend points); returns a summary. Bend arclengths are pipeline chainage when the
     log's meta.json gives the launch chainage (as ``pigtwin estimate`` does)."""
     import numpy as np
 
-    from estimator.bends import detect_bends
+    from estimator.bends import bends_from_logs
     from estimator.export import write_solution
     from estimator.init import initialize
     from estimator.io import load_logs, meta_value
@@ -102,11 +113,12 @@ def estimate_run(out: Path, est_cfg: dict, *, log=_step, logs_dir: Path | None =
             write_table(est / "solution_uncorrected.parquet", "solution", _nav_table(dr))
         st.step(names[4])
         best = sol.table
-        bends = detect_bends(best)
+        bends, prof = bends_from_logs(best, logs)
         chainage0 = meta_value(logs.meta, "launch_chainage", "m", 0.0) or 0.0
         if chainage0:                      # solution arclength 0 = launch: shift to pipeline chainage
             bends = {**bends, **{c: np.asarray(bends[c], float) + chainage0 for c in ("s_start_m", "s_end_m")}}
         write_table(est / "bends.parquet", "bends", bends)
+        _write_strain(est, prof, chainage0, logs)
         odo = sol.innovations.get("odometer") if sol.innovations else None
         flags = np.zeros(0)
         if odo is not None and len(odo["time_s"]):

@@ -9,6 +9,7 @@ section.
 """
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 KINDS = ("filter", "smoother", "unaided", "uncorrected")
@@ -76,6 +77,10 @@ def score_dir(d: Path, base: Path | None = None) -> dict:
     if (labels / "bends.parquet").exists() and (est_dir / "bends.parquet").exists():
         out["bends"] = sc.score_bends(read_table(labels / "bends.parquet", "bends"),
                                       read_table(est_dir / "bends.parquet", "bends"))
+        out["bends"] = {k: v for k, v in out["bends"].items() if not k.startswith("_")}
+    strain = score_strain(labels, est_dir)
+    if strain:
+        out["strain"] = strain
     best = next((k for k in ("smoother", "filter") if k in sols), None)
     if (labels / "welds.parquet").exists() and best is not None:
         out["welds"] = {"solution": best, **sc.score_welds(read_table(labels / "welds.parquet", "welds"), truth,
@@ -124,3 +129,22 @@ def run(args) -> int:
     print(summary_table(out))
     print(f"wrote {Path(args.dir) / 'score.json'}")
     return 0
+
+
+def score_strain(labels: Path, est_dir: Path) -> dict:
+    """score.json 'strain' (issue 16): the estimate's strain.parquet against the labelled bends' curvature x
+    outer radius, with the outer diameter the estimate used (estimator.strain.strain_errors)."""
+    import pyarrow.parquet as pq
+
+    from estimator.strain import strain_errors
+    from navcore.schema import read_table
+
+    p = Path(est_dir) / "strain.parquet"
+    if not ((Path(labels) / "bends.parquet").exists() and p.exists()):
+        return {}
+    md = pq.read_schema(p).metadata or {}
+    extra = json.loads(md.get(b"pigtwin.meta", b"{}"))   # navcore.schema write_table(metadata=...)
+    od = float(extra.get("outer_diameter_m", 0.0)) if isinstance(extra, dict) else 0.0
+    if not od > 0:
+        return {}
+    return strain_errors(read_table(Path(labels) / "bends.parquet", "bends"), read_table(p, "strain"), od)
