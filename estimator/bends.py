@@ -441,15 +441,26 @@ def _running_max(x, n):
     return sliding_window_view(xp, 2 * n + 1).max(axis=1)
 
 
-def line_distance(solution_table, odo_time_s, odo_distance_m, *, window_s: float = 5.0, bin_s: float = 1.0):
+def _running_median(x, n):
+    if n < 1 or len(x) == 0:
+        return x.copy()
+    from numpy.lib.stride_tricks import sliding_window_view
+    xp = np.concatenate([np.full(n, x[0]), x, np.full(n, x[-1])])
+    return np.median(sliding_window_view(xp, 2 * n + 1), axis=1)
+
+
+def line_distance(solution_table, odo_time_s, odo_distance_m, *, bin_s: float = 1.0, ref_s: float = 10.0,
+                  slip_frac: float = 0.8):
     """Distance travelled along the line at the solution's times [m], from the launch.
 
-    The speed is the solution's velocity along its own tangent, held between the odometer's speed (a
-    wheel slips or lifts off; it does not roll faster than its contact point: sensors/odometer.py, and
-    a wheel on a bore wall that skids in an elbow under-reads) and the fastest odometer speed within
-    ``window_s`` either side (the pig's speed changes over seconds; a filter whose velocity runs away
-    at an unobservable stretch cannot take the chainage with it). Both odometer speeds are distances
-    over ``bin_s`` bins (weld shocks and wheel bounce average out)."""
+    The odometer's, except where its wheel slips: a 1 s bin (``bin_s``; weld shocks and wheel bounce
+    average out) whose odometer speed is below ``slip_frac`` of the pig's reference speed, the largest
+    5-bin median speed within ``ref_s`` either side (a pig is driven by the flow and keeps its speed
+    over seconds; a wheel slipping in a low-friction zone or skidding in an elbow reads 20-100 %
+    less). There the speed is the solution's velocity along its own tangent, held between the
+    odometer's speed (a wheel does not roll faster than its contact point: sensors/odometer.py) and
+    the reference speed (a filter whose velocity runs away at an unobservable stretch cannot take the
+    chainage with it)."""
     t = np.asarray(solution_table["time_s"], float)
     to, do = np.asarray(odo_time_s, float), np.asarray(odo_distance_m, float)
     od = np.interp(t, to, do)
@@ -457,14 +468,15 @@ def line_distance(solution_table, odo_time_s, odo_distance_m, *, window_s: float
         return od - od[0]
     edges = np.arange(t[0], t[-1] + bin_s, bin_s)
     v_bin = np.diff(np.interp(edges, to, do)) / bin_s
-    cap_bin = _running_max(v_bin, max(1, int(round(window_s / bin_s))))
-    centres = 0.5 * (edges[1:] + edges[:-1])
-    v_odo = np.maximum(np.interp(t, centres, v_bin), 0.0)
-    cap = np.interp(t, centres, cap_bin)
+    v_ref = _running_max(_running_median(v_bin, 2), max(1, int(round(ref_s / bin_s))))
+    slip = v_bin < slip_frac * v_ref
+    i_bin = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, len(v_bin) - 1)
     tang = tangent_from_attitude(solution_table["heading_rad"], solution_table["pitch_rad"])
     vel = np.stack([np.asarray(solution_table[c], float) for c in ("vel_e_mps", "vel_n_mps", "vel_u_mps")], axis=1)
-    v = np.clip(np.sum(vel * tang, axis=1), v_odo, np.maximum(cap, v_odo))
-    return np.r_[0.0, np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))]
+    v_odo = np.r_[np.diff(od) / np.maximum(np.diff(t), 1e-12), 0.0]
+    v_sol = np.clip(np.sum(vel * tang, axis=1), v_odo, np.maximum(v_ref[i_bin], v_odo))
+    v = np.where(slip[i_bin], v_sol, v_odo)
+    return np.r_[0.0, np.cumsum(v[:-1] * np.diff(t))]
 
 
 def _body_x_track(imu_t, dtheta, k0, k1, sol):
@@ -565,3 +577,46 @@ def bends_from_logs(solution_table, logs, *, gyro_arw_radps_rthz: float | None =
         t, dth, _ = imu_arrays(logs)
         bends = gyro_bend_angles(bends, prof, sol, t, dth)
     return bends, prof
+
+
+def _rodrigues(rv):
+    """Rotation matrices (N, 3, 3) of rotation vectors rv (N, 3)."""
+    ang = np.linalg.norm(rv, axis=1)
+    ax = rv / np.maximum(ang, 1e-300)[:, None]
+    s_, c_ = np.sin(ang)[:, None, None], (1 - np.cos(ang))[:, None, None]
+    kx = np.zeros((len(ang), 3, 3))
+    kx[:, 0, 1], kx[:, 0, 2], kx[:, 1, 2] = -ax[:, 2], ax[:, 1], -ax[:, 0]
+    kx[:, 1, 0], kx[:, 2, 0], kx[:, 2, 1] = ax[:, 2], -ax[:, 1], ax[:, 0]
+    return np.eye(3) + s_ * kx + c_ * (kx @ kx)
+
+
+def gyro_attitude_table(solution_table, imu_t, dtheta) -> dict:
+    """The solution table with heading and pitch replaced by the gyros' own: the IMU increments summed
+    between the solution's epochs (the run's median filter gyro bias and the Earth rate removed) and
+    chained from the solution's first attitude. Its drift (the bias error, ~0.02 deg/s after a 10 s
+    static segment of a 3 deg/sqrt(h) gyro) bends the tangent by ~3e-4 rad/m at 1 m/s, 30 times under the
+    detection threshold; what it is free of are the filter's corrections at a stretch where the filter
+    goes wrong (the NHC, pendulum and odometer rows do not hold in tight vertical elbows)."""
+    from navcore.rotations import dcm_from_quat, euler_from_dcm
+
+    sol = solution_table
+    ts = np.asarray(sol["time_s"], float)
+    imu_t = np.asarray(imu_t, float)
+    cum = np.vstack([np.zeros(3), np.cumsum(np.asarray(dtheta, float), axis=0)])
+    ce = np.stack([np.interp(ts, np.r_[imu_t[0] - 1e-9, imu_t], cum[:, j]) for j in range(3)], 1)
+    dth = np.diff(ce, axis=0)
+    dt = np.diff(ts)[:, None]
+    if "gyro_bias_x_radps" in sol:
+        dth -= np.array([np.median(np.asarray(sol[f"gyro_bias_{a}_radps"], float)) for a in "xyz"]) * dt
+    q = np.stack([np.asarray(sol[c], float) for c in ("q_x", "q_y", "q_z", "q_w")], 1)
+    c_nb = dcm_from_quat(q / np.linalg.norm(q, axis=1, keepdims=True))
+    dth -= np.einsum("kji,kj->ki", c_nb[:-1], geo.earth_rate_n(np.asarray(sol["lat_rad"], float)[:-1])) * dt
+    inc = _rodrigues(dth)
+    out_c = np.empty((len(ts), 3, 3))
+    r = c_nb[0]
+    out_c[0] = r
+    for i in range(len(inc)):
+        r = r @ inc[i]
+        out_c[i + 1] = r
+    roll, pitch, heading = euler_from_dcm(out_c)
+    return dict(sol, roll_rad=roll, pitch_rad=pitch, heading_rad=heading)
