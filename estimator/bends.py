@@ -552,30 +552,42 @@ def gyro_bend_angles(bends: dict, prof: dict, sol, imu_t, dtheta, *, straight_m:
 
 
 def bends_from_logs(solution_table, logs, *, gyro_arw_radps_rthz: float | None = None, gyro_angles: bool = True,
-                    smooth_m: float = 0.2) -> tuple[dict, dict]:
+                    smooth_m: float = 0.2, notes: list | None = None) -> tuple[dict, dict]:
     """(bends table, curvature profile) of a solution with its logs (estimator.io.Logs), arclength from launch.
 
-    The line distance is ``line_distance`` (odometer + the solution's speed) when the logs have an
-    odometer; the detection threshold uses the gyro's angle random walk (``gyro_arw_radps_rthz``, else
-    the log's IMU datasheet in meta.json, else the geometric bound alone); with ``gyro_angles`` each
-    bend's angle and plane come from the gyros across it (``gyro_bend_angles``)."""
+    The line distance is ``line_distance`` (odometer, the solution's speed where the wheel slips) when the
+    logs have an odometer; with ``gyro_angles`` the tangent is the gyros' own (``gyro_attitude_table``)
+    and each bend's angle and plane come from the gyros across it (``gyro_bend_angles``); the detection
+    threshold uses the gyro's angle random walk (``gyro_arw_radps_rthz``, else the log's IMU datasheet in
+    meta.json, else the geometric bound alone). ``notes`` gets a line per bend the gyro clipped in."""
+    from .datasheet import datasheet_from_meta
     from .io import imu_arrays
 
     sol = solution_table
     odo = getattr(logs, "odometer", None)
     if odo is not None and len(odo.get("time_s", [])) > 1:
         sol = dict(sol, arclength_m=line_distance(sol, odo["time_s"], odo["odo_distance_m"]))
-    if gyro_arw_radps_rthz is None:
-        from .datasheet import datasheet_from_meta
-
-        ds = datasheet_from_meta(getattr(logs, "meta", None) or {})
-        if ds is not None and ds.gyro.get("arw_deg_rth"):
-            gyro_arw_radps_rthz = math.radians(float(ds.gyro["arw_deg_rth"])) / 60.0
-    prof = curvature_profile(sol, smooth_m=smooth_m)
-    bends = detect_bends(sol, profile=prof, gyro_arw_radps_rthz=gyro_arw_radps_rthz)
-    if gyro_angles and len(bends["bend_id"]) and "q_w" in sol:
+    ds = datasheet_from_meta(getattr(logs, "meta", None) or {})
+    if gyro_arw_radps_rthz is None and ds is not None and ds.gyro.get("arw_deg_rth"):
+        gyro_arw_radps_rthz = math.radians(float(ds.gyro["arw_deg_rth"])) / 60.0
+    use_gyro = gyro_angles and "q_w" in sol
+    if use_gyro:
         t, dth, _ = imu_arrays(logs)
+        att = gyro_attitude_table(sol, t, dth)
+    prof = curvature_profile(att if use_gyro else sol, smooth_m=smooth_m)
+    bends = detect_bends(sol, profile=prof, gyro_arw_radps_rthz=gyro_arw_radps_rthz)
+    if use_gyro and len(bends["bend_id"]):
         bends = gyro_bend_angles(bends, prof, sol, t, dth)
+        rng = math.radians(float(ds.gyro.get("range_deg_s", math.inf))) if ds is not None else math.inf
+        if notes is not None and math.isfinite(rng):
+            rate = np.abs(dth[1:]) / np.maximum(np.diff(t), 1e-12)[:, None]
+            clip_t = t[1:][(rate >= 0.98 * rng).any(axis=1)]
+            t0s, t1s = np.interp(bends["s_start_m"], prof["s_m"], prof["time_s"]), \
+                np.interp(bends["s_end_m"], prof["s_m"], prof["time_s"])
+            for i, (a0, a1) in enumerate(zip(t0s, t1s)):
+                if np.any((clip_t >= a0 - 1.0) & (clip_t <= a1 + 1.0)):
+                    notes.append(f"bend {i}: the gyro clipped at its {math.degrees(rng):.0f} deg/s range "
+                                 "in it; its angle is low")
     return bends, prof
 
 
