@@ -510,7 +510,22 @@ def _body_x_track(imu_t, dtheta, k0, k1, sol):
     return out
 
 
-def gyro_bend_angles(bends: dict, prof: dict, sol, imu_t, dtheta, *, straight_m: float = 1.0) -> dict:
+def _quiet_bounds(prof, s0, s1, k_floor):
+    """(lo, hi) arclengths: s0 / s1 moved outward until the curvature is below k_floor, then one
+    smoothing window further (the straight's tangent, clear of the bend's smoothed flanks)."""
+    s, k = prof["s_m"], prof["curvature_1pm"]
+    w = float(prof.get("smooth_m", 0.2))
+    i = int(np.clip(np.searchsorted(s, s0), 0, len(s) - 1))
+    while i > 0 and k[i] > k_floor:
+        i -= 1
+    j = int(np.clip(np.searchsorted(s, s1), 0, len(s) - 1))
+    while j < len(s) - 1 and k[j] > k_floor:
+        j += 1
+    return min(s0, float(s[i]) - w), max(s1, float(s[j]) + w)
+
+
+def gyro_bend_angles(bends: dict, prof: dict, sol, imu_t, dtheta, *, straight_m: float = 1.0,
+                     k_floor: float = 0.0) -> dict:
     """Each bend's angle (and plane roll) from the gyros across it: the angle between the pig's mean
     body x over ``straight_m`` before the bend and over ``straight_m`` after it (never into the
     neighbouring bends), both carried into one frame by integrating the gyro increments (bias and Earth
@@ -528,9 +543,11 @@ def gyro_bend_angles(bends: dict, prof: dict, sol, imu_t, dtheta, *, straight_m:
     out = {k: np.array(v, copy=True) for k, v in bends.items()}
     s0s, s1s = np.asarray(bends["s_start_m"], float), np.asarray(bends["s_end_m"], float)
     for i in range(n):
-        lo = max(s[0], s0s[i] - straight_m, (s1s[i - 1] if i > 0 else -np.inf))
-        hi = min(s[-1], s1s[i] + straight_m, (s0s[i + 1] if i + 1 < n else np.inf))
-        t_lo, t0, t1, t_hi = np.interp([lo, s0s[i], s1s[i], hi], s, tp)
+        a, b = _quiet_bounds(prof, s0s[i], s1s[i], k_floor) if k_floor > 0 else (s0s[i], s1s[i])
+        lo = max(s[0], a - straight_m, (s1s[i - 1] if i > 0 else -np.inf))
+        hi = min(s[-1], b + straight_m, (s0s[i + 1] if i + 1 < n else np.inf))
+        a, b = max(a, lo), min(b, hi)
+        t_lo, t0, t1, t_hi = np.interp([lo, a, b, hi], s, tp)
         k_lo, k0, k1, k_hi = np.searchsorted(imu_t, [t_lo, t0, t1, t_hi])
         k_hi = min(k_hi, len(imu_t) - 1)
         if not (k_lo < k0 <= k1 < k_hi):
@@ -577,7 +594,9 @@ def bends_from_logs(solution_table, logs, *, gyro_arw_radps_rthz: float | None =
     prof = curvature_profile(att if use_gyro else sol, smooth_m=smooth_m)
     bends = detect_bends(sol, profile=prof, gyro_arw_radps_rthz=gyro_arw_radps_rthz)
     if use_gyro and len(bends["bend_id"]):
-        bends = gyro_bend_angles(bends, prof, sol, t, dth)
+        # the straights' windows start where the curvature falls under half the detection threshold
+        k_floor = 0.5 * detection_threshold(prof, 100.0, gyro_arw_radps_rthz)
+        bends = gyro_bend_angles(bends, prof, sol, t, dth, k_floor=k_floor)
         rng = math.radians(float(ds.gyro.get("range_deg_s", math.inf))) if ds is not None else math.inf
         if notes is not None and math.isfinite(rng):
             rate = np.abs(dth[1:]) / np.maximum(np.diff(t), 1e-12)[:, None]
