@@ -1,0 +1,163 @@
+"""Issue 16: bends from the gyros and the line distance, bending strain, bend scores >= 3 deg."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from estimator.bends import (bends_from_logs, curvature_profile, detect_bends, gyro_attitude_table,
+                             gyro_bend_angles, line_distance)
+from estimator.strain import DEFAULT_OD_M, strain_errors, strain_profile, true_strain_profile
+from navcore import geodesy as geo
+from navcore import schema
+from navcore.rotations import dcm_from_euler, quat_from_dcm
+from navcore.seeds import stream
+from scenarios.score import score_bends
+
+ROOT = Path(__file__).resolve().parents[1]
+BENDS_V1 = ROOT / "pipelines" / "bends-v1"
+LAT0 = math.radians(41.7)
+
+
+def _turn_run(angle_deg=90.0, radius_m=1.5, v=1.0, rate_hz=200.0, straight_m=10.0, arw=0.0, seed=3):
+    """A level pig heading north at v on a straight, a left turn of angle_deg at radius_m, a straight.
+    Returns (solution table at 100 Hz with the true attitude, IMU time, IMU increments with Earth rate,
+    true turn start/end arclength)."""
+    ang = math.radians(angle_deg)
+    l_b = radius_m * ang
+    total = 2 * straight_m + l_b
+    t_imu = np.arange(0.0, total / v + 1e-9, 1.0 / rate_hz)
+    s = v * t_imu
+    # heading (clockwise from north) decreases in a left turn
+    frac = np.clip((s - straight_m) / l_b, 0.0, 1.0)
+    heading = -ang * frac
+    dt = 1.0 / rate_hz
+    dth = np.zeros((len(t_imu), 3))
+    dth[1:, 2] = -np.diff(heading)          # the exact increments about body z (up): a left turn is +
+    c_nb = dcm_from_euler(np.zeros_like(heading), np.zeros_like(heading), np.mod(heading, 2 * math.pi))
+    w_ie_b = np.einsum("kji,j->ki", c_nb, geo.earth_rate_n(np.array(LAT0)))
+    dth[1:] += w_ie_b[1:] * dt
+    if arw > 0:
+        dth[1:] += stream(seed, "turn-arw").normal(0.0, arw * math.sqrt(dt), (len(t_imu) - 1, 3))
+    k = slice(None, None, 2)                         # a 100 Hz solution
+    q = quat_from_dcm(c_nb[k])
+    n_e = np.cumsum(np.r_[0.0, -np.sin(heading[k][1:]) * np.diff(s[k])])
+    n_n = np.cumsum(np.r_[0.0, np.cos(heading[k][1:]) * np.diff(s[k])])
+    sol = {"time_s": t_imu[k], "arclength_m": s[k], "lat_rad": LAT0 + n_n / 6.37e6,
+           "lon_rad": 2.1 + n_e / (6.37e6 * math.cos(LAT0)), "height_m": np.zeros_like(s[k]),
+           "heading_rad": np.mod(heading[k], 2 * math.pi), "pitch_rad": np.zeros_like(s[k]),
+           "roll_rad": np.zeros_like(s[k]), "q_x": q[:, 0], "q_y": q[:, 1], "q_z": q[:, 2], "q_w": q[:, 3],
+           "vel_e_mps": -v * np.sin(heading[k]), "vel_n_mps": v * np.cos(heading[k]),
+           "vel_u_mps": np.zeros_like(s[k])}
+    for a in "xyz":
+        sol[f"gyro_bias_{a}_radps"] = np.zeros_like(s[k])
+    return sol, t_imu, dth, (straight_m, straight_m + l_b)
+
+
+def test_gyro_angle_of_a_90_deg_elbow_with_earth_rate():
+    """The gyros' own tangent and angle across a 90 deg 5D elbow: Earth rate removed, the angle to 0.02 deg,
+    the bend found where it is and to the left."""
+    sol, t, dth, (s0, s1) = _turn_run(90.0, 1.5)
+    g = gyro_attitude_table(sol, t, dth)
+    dh = np.degrees(np.abs(np.remainder(g["heading_rad"] - sol["heading_rad"] + np.pi, 2 * np.pi) - np.pi))
+    assert dh.max() < 0.02
+    prof = curvature_profile(g)
+    b = detect_bends(g, profile=prof)
+    assert len(b["bend_id"]) == 1
+    # a spoilt attitude in the solution (e.g. a filter gone wrong in the elbow) does not reach the gyro angle
+    bad = dict(sol, heading_rad=sol["heading_rad"] + np.where(sol["arclength_m"] > s1, 0.2, 0.0))
+    b = gyro_bend_angles(b, prof, bad, t, dth, k_floor=0.005)
+    assert math.degrees(b["angle_rad"][0]) == pytest.approx(90.0, abs=0.02)
+    assert b["direction"][0] == "left"
+    assert 0.5 * (b["s_start_m"][0] + b["s_end_m"][0]) == pytest.approx(0.5 * (s0 + s1), abs=0.05)
+
+
+def test_gyro_angle_noise_is_the_datasheet_arw():
+    """With a white angle random walk N on the gyros, a 3 deg field bend at 40D (R 12 m) is found
+    and its angle error is within 4 sigma of N x sqrt(window time) (the two 1 m straight averages)."""
+    arw = math.radians(3.0) / 60.0                        # 3 deg/sqrt(h): yang2012-mems
+    sol, t, dth, _ = _turn_run(3.0, 12.0, arw=arw, seed=5)
+
+    class Logs:
+        meta = {}
+        odometer = None
+        imu = {"time_s": t, **{f"dtheta_{a}_rad": dth[:, i] for i, a in enumerate("xyz")},
+               **{f"dvel_{a}_mps": np.zeros(len(t)) for a in "xyz"}}
+
+    b, _ = bends_from_logs(sol, Logs(), gyro_arw_radps_rthz=arw)
+    assert len(b["bend_id"]) == 1
+    # error of the difference of two 1 s means of an integrated white noise across ~2.6 s: ~N sqrt(2.6 s)
+    sigma = arw * math.sqrt(2.6)
+    assert abs(b["angle_rad"][0] - math.radians(3.0)) < 4 * sigma
+
+
+def test_line_distance_bridges_a_wheel_slip_and_ignores_a_runaway_filter():
+    """1 m/s for 60 s; the wheel stops for 4 s at t = 20 s (slip) and the filter's velocity runs away to
+    9 m/s for 5 s at t = 40 s while the wheel rolls: the line distance is right to 0.1 m at the end,
+    the odometer alone 4 m short."""
+    t = np.arange(0.0, 60.0, 0.01)
+    true_s = t.copy()
+    odo = true_s - np.clip(t - 20.0, 0.0, 4.0)
+    v_sol = np.where((t > 40.0) & (t < 45.0), 9.0, 1.0)
+    sol = {"time_s": t, "heading_rad": np.zeros_like(t), "pitch_rad": np.zeros_like(t),
+           "vel_e_mps": np.zeros_like(t), "vel_n_mps": v_sol, "vel_u_mps": np.zeros_like(t)}
+    d = line_distance(sol, t, odo)
+    assert odo[-1] == pytest.approx(true_s[-1] - 4.0, abs=0.02)
+    assert d[-1] == pytest.approx(true_s[-1], abs=0.1)
+    assert np.abs(d - true_s).max() < 0.15
+
+
+def test_strain_is_curvature_times_outer_radius_on_bends_v1():
+    """The exact bends-v1 centreline: in the middle of each bend the total strain is D_o / (2 R) to 1 %,
+    horizontal for a horizontal bend, vertical for a vertical one; its error against the labels is
+    only at the bends' smoothed ends."""
+    if not (BENDS_V1 / "centreline.parquet").exists():
+        pytest.skip("pipelines/bends-v1 not built")
+    c = schema.read_table(BENDS_V1 / "centreline.parquet", "centreline")
+    lb = schema.read_table(BENDS_V1 / "labels" / "bends.parquet", "bends")
+    s = np.asarray(c["s_m"], float)
+    sol = {"time_s": s, "arclength_m": s, "lat_rad": c["lat_rad"], "lon_rad": c["lon_rad"],
+           "height_m": c["height_m"], "heading_rad": c["heading_rad"], "pitch_rad": c["pitch_rad"]}
+    st = strain_profile(curvature_profile(sol), DEFAULT_OD_M)
+    schema.validate("strain", st)
+    tr = true_strain_profile(lb, st["s_m"], DEFAULT_OD_M)
+    for i in range(len(lb["bend_id"])):
+        a, b, r = lb["s_start_m"][i], lb["s_end_m"][i], lb["radius_m"][i]
+        m = (st["s_m"] > a + 0.15) & (st["s_m"] < b - 0.15)
+        if not m.any():
+            continue
+        assert np.allclose(st["strain_total"][m], 0.5 * DEFAULT_OD_M / r, rtol=0.01)
+        assert np.allclose(st["strain_h"][m], tr["strain_h"][m], rtol=0.02, atol=1e-4)
+        assert np.allclose(st["strain_v"][m], tr["strain_v"][m], rtol=0.02, atol=1e-4)
+    e = strain_errors(lb, st, DEFAULT_OD_M)
+    field = [x for x in e["bends"] if abs(x["angle_deg"] - 3.0) < 0.01]
+    assert len(field) == 2 and all(x["strain_true"] == pytest.approx(0.5 * DEFAULT_OD_M / 12.0) for x in field)
+    # smoothing the step over 0.2 m: the in-bend mean is within 20 % of the plateau for the 0.63 m bend
+    assert all(abs(x["strain_est_mean_in_bend"] / x["strain_true"] - 1) < 0.2 for x in field)
+
+
+def test_bend_scores_count_bends_of_3_deg_and_more():
+    """A labelled 2 deg bend is neither a miss when not found nor a false bend when found."""
+    tb = {"bend_id": np.arange(3), "s_start_m": np.array([10.0, 30.0, 50.0]), "s_end_m": np.array([11.0, 31.0, 52.0]),
+          "angle_rad": np.radians([90.0, 2.0, 3.0])}
+    found = {"bend_id": np.arange(3), "s_start_m": np.array([10.2, 30.0, 50.1]),
+             "s_end_m": np.array([11.2, 31.0, 52.1]), "angle_rad": np.radians([89.0, 2.1, 3.2])}
+    sc = score_bends(tb, found)
+    assert sc["bends_true"] == 2 and sc["bends_found"] == 2 and sc["bend_recall"] == 1.0
+    assert sc["bend_precision"] == 1.0 and sc["bends_below_min_angle"] == 1
+    assert sc["bend_angle_error_rms_deg"] == pytest.approx(math.sqrt((1.0 + 0.04) / 2), rel=1e-6)
+    assert sc["bend_location_error_rms_m"] == pytest.approx(math.sqrt((0.2 ** 2 + 0.1 ** 2) / 2), rel=1e-6)
+    sc = score_bends(tb, {k: v[[0]] for k, v in found.items()})
+    assert sc["bend_recall"] == 0.5 and sc["bend_precision"] == 1.0
+
+
+def test_estimate_refuses_a_bad_outer_diameter(tmp_path):
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "scenarios.cli", "estimate", str(tmp_path), "--out",
+                        str(tmp_path / "o"), "--pipe-od-m", "-1"], capture_output=True, text=True)
+    assert r.returncode == 2 and "--pipe-od-m" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "o").exists()
