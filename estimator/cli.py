@@ -1,7 +1,8 @@
 """``pigtwin estimate LOGS --out DIR [--filter ukf|ekf] [--smooth] [--no-aiding] [--initial FILE] [--noise FILE]``
 
 LOGS is a log folder (or run folder with logs/), a raw ADC log folder, or a KF-GINS text IMU
-file. Writes DIR/solution.parquet, DIR/bends.parquet, DIR/curvature.csv, DIR/centreline.geojson,
+file. Writes DIR/solution.parquet, DIR/bends.parquet, DIR/strain.parquet (issue 16; docs/estimator-io.md
+"Bends and bending strain"), DIR/curvature.csv, DIR/centreline.geojson,
 DIR/centreline.kml, DIR/centreline.csv and DIR/estimate.json (what was read, initialised, warned).
 Heavy imports (numba kernels, the filter) happen only inside ``run``.
 
@@ -115,8 +116,10 @@ def _bends_and_strain(args, logs, table, out, info):
     noise = getattr(args, "_noise_model", None)
     if noise is not None:
         arw = noise.gyro_arw_radps_rthz
+    notes = []
     bends, prof = bends_from_logs(table, logs, gyro_arw_radps_rthz=arw,
-                                  gyro_angles=not getattr(args, "no_gyro_bend_angles", False))
+                                  gyro_angles=not getattr(args, "no_gyro_bend_angles", False), notes=notes)
+    info["bend_notes"] = notes
     chainage0 = meta_value(logs.meta, "launch_chainage", "m", 0.0)
     if chainage0:
         for c in ("s_start_m", "s_end_m"):

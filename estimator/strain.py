@@ -51,12 +51,23 @@ def true_strain_profile(bends: dict, s_m, outer_diameter_m: float) -> dict:
     return {"s_m": s, "strain_h": kh * r_o, "strain_v": kv * r_o, "strain_total": np.hypot(kh, kv) * r_o}
 
 
-def strain_errors(true_bends: dict, est: dict, outer_diameter_m: float, margin_m: float = 1.0) -> dict:
+def _aligned_error(s, est_total, tr, a, b, margin_m, shift):
+    """RMS total-strain error over [a - margin, b + margin] with the estimate moved by ``shift`` [m]."""
+    m = (s >= a - margin_m) & (s <= b + margin_m)
+    e = np.interp(s[m] + shift, s, est_total) - tr["strain_total"][m]
+    return float(np.sqrt(np.mean(e ** 2)))
+
+
+def strain_errors(true_bends: dict, est: dict, outer_diameter_m: float, margin_m: float = 1.0,
+                  found: dict | None = None) -> dict:
     """Bending-strain error of an estimated profile against the labels' curvature x outer radius.
 
     Per labelled bend: RMS of (estimated - true) total strain over the bend and ``margin_m`` either side
-    (where the smoothing and a chainage offset show), and the peak estimated vs the true plateau; over the
-    line: the RMS over every station. Strain as a fraction (x 100 for %)."""
+    (where the smoothing and a chainage offset show), the estimate's mean over the bend against the true
+    plateau and, with the detected ``found`` bends, the same RMS with the estimate moved by the nearest
+    detected bend's midpoint offset (``strain_error_rms_aligned``: the strain error without the
+    chainage error, which the bend location error reports); over the line: the RMS over every station.
+    Strain as a fraction (x 100 for %)."""
     s = np.asarray(est["s_m"], float)
     tr = true_strain_profile(true_bends, s, outer_diameter_m)
     err = np.asarray(est["strain_total"], float) - tr["strain_total"]
@@ -76,4 +87,11 @@ def strain_errors(true_bends: dict, est: dict, outer_diameter_m: float, margin_m
             "strain_true": 0.5 * float(outer_diameter_m) / float(true_bends["radius_m"][i]),
             "strain_est_mean_in_bend": float(np.mean(np.asarray(est["strain_total"])[inner])) if inner.any() else None,
             "strain_error_rms": float(np.sqrt(np.mean(err[m] ** 2)))})
+        if found is not None and len(found.get("bend_id", [])):
+            fc = 0.5 * (np.asarray(found["s_start_m"], float) + np.asarray(found["s_end_m"], float))
+            j = int(np.argmin(np.abs(fc - 0.5 * (a + b))))
+            shift = float(fc[j] - 0.5 * (a + b))
+            if abs(shift) <= 0.5 * (b - a) + 2.0:       # scenarios.score.score_bends' match
+                out["bends"][-1]["strain_error_rms_aligned"] = _aligned_error(
+                    s, np.asarray(est["strain_total"], float), tr, a, b, margin_m, shift)
     return out

@@ -147,4 +147,6 @@ def score_strain(labels: Path, est_dir: Path) -> dict:
     od = float(extra.get("outer_diameter_m", 0.0)) if isinstance(extra, dict) else 0.0
     if not od > 0:
         return {}
-    return strain_errors(read_table(Path(labels) / "bends.parquet", "bends"), read_table(p, "strain"), od)
+    fb = Path(est_dir) / "bends.parquet"
+    found = read_table(fb, "bends") if fb.exists() else None
+    return strain_errors(read_table(Path(labels) / "bends.parquet", "bends"), read_table(p, "strain"), od, found=found)
