@@ -24,6 +24,8 @@ Definitions (score.json keys, one block per solution kind: ``filter``, ``smoothe
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from navcore import geodesy as gd
@@ -215,12 +217,14 @@ def error_vs_distance(truth: dict, sol: dict) -> dict:
 # detected bend must match a labelled bend (precision), but one matched to a labelled bend below it (the
 # family's 1-3 deg field bends, under the issue's 3 deg floor) counts neither way. Match: midpoints within
 # half the labelled bend's length + 2 m, nearest first. Angle error: |found| - |true| angle; location
-# error: the distance between the midpoints in chainage.
+# error: the distance between the midpoints in chainage. With ``s_passed`` (the truth's arclength span) a
+# labelled bend the pig did not pass whole (the seed track's last bend runs to the line's end, 1.2 m past
+# where the pig stopped) counts neither way either.
 BEND_MIN_ANGLE_DEG = 3.0
 
 
 def score_bends(true_bends: dict, found: dict, *, tol_m: float | None = None,
-                min_angle_deg: float = BEND_MIN_ANGLE_DEG) -> dict:
+                min_angle_deg: float = BEND_MIN_ANGLE_DEG, s_passed: tuple | None = None) -> dict:
     """Match detected bends to labelled bends by their midpoints (see BEND_MIN_ANGLE_DEG above)."""
     n_all = len(true_bends.get("bend_id", []))
     n_found_all = len(found.get("bend_id", [])) if found else 0
@@ -229,6 +233,8 @@ def score_bends(true_bends: dict, found: dict, *, tol_m: float | None = None,
     tc = 0.5 * (np.asarray(true_bends["s_start_m"], float) + np.asarray(true_bends["s_end_m"], float))
     tl = np.asarray(true_bends["s_end_m"], float) - np.asarray(true_bends["s_start_m"], float)
     scored = np.degrees(np.abs(np.asarray(true_bends["angle_rad"], float))) >= min_angle_deg - 1e-9
+    if s_passed is not None:
+        scored &= (tc - 0.5 * tl >= s_passed[0]) & (tc + 0.5 * tl <= s_passed[1])
     used = np.zeros(n_all, bool)
     matches = []
     n_dont_care = 0
@@ -247,15 +253,15 @@ def score_bends(true_bends: dict, found: dict, *, tol_m: float | None = None,
                     n_dont_care += 1
     n_true, n_found, tp = int(scored.sum()), n_found_all - n_dont_care, len(matches)
     out = {"bends_true": n_true, "bends_found": n_found, "bends_matched": tp,
-           "bends_below_min_angle": int(n_all - n_true), "bend_min_angle_deg": float(min_angle_deg),
+           "bends_not_scored": int(n_all - n_true), "bend_min_angle_deg": float(min_angle_deg),
            "bend_precision": float(tp / n_found) if n_found else float("nan"),
            "bend_recall": float(tp / n_true) if n_true else float("nan")}
     if matches:
         ae = [abs(float(found["angle_rad"][j])) - abs(float(true_bends["angle_rad"][i])) for i, j, _ in matches]
         out["bend_angle_error_rms_deg"] = float(np.rad2deg(np.sqrt(np.mean(np.square(ae)))))
         out["bend_location_error_rms_m"] = float(np.sqrt(np.mean([d**2 for _, _, d in matches])))
-        out["_angle_err"] = [float(a) for a in ae]
-        out["_loc_err"] = [float(d) for _, _, d in matches]
+        out["angle_errors_deg"] = [math.degrees(float(a)) for a in ae]
+        out["location_errors_m"] = [float(d) for _, _, d in matches]
     return out
 
 

@@ -75,9 +75,10 @@ def score_dir(d: Path, base: Path | None = None) -> dict:
     est_dir = estimate_folder(d) if not (d / "estimate" / "solution_filter.parquet").exists() else d / "estimate"
     est_dir = est_dir or d / "estimate"
     if (labels / "bends.parquet").exists() and (est_dir / "bends.parquet").exists():
+        s_tr = np.asarray(truth["arclength_m"], float)
         out["bends"] = sc.score_bends(read_table(labels / "bends.parquet", "bends"),
-                                      read_table(est_dir / "bends.parquet", "bends"))
-        out["bends"] = {k: v for k, v in out["bends"].items() if not k.startswith("_")}
+                                      read_table(est_dir / "bends.parquet", "bends"),
+                                      s_passed=(float(s_tr.min()), float(s_tr.max())))
     strain = score_strain(labels, est_dir)
     if strain:
         out["strain"] = strain

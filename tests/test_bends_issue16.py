@@ -146,7 +146,7 @@ def test_bend_scores_count_bends_of_3_deg_and_more():
              "s_end_m": np.array([11.2, 31.0, 52.1]), "angle_rad": np.radians([89.0, 2.1, 3.2])}
     sc = score_bends(tb, found)
     assert sc["bends_true"] == 2 and sc["bends_found"] == 2 and sc["bend_recall"] == 1.0
-    assert sc["bend_precision"] == 1.0 and sc["bends_below_min_angle"] == 1
+    assert sc["bend_precision"] == 1.0 and sc["bends_not_scored"] == 1
     assert sc["bend_angle_error_rms_deg"] == pytest.approx(math.sqrt((1.0 + 0.04) / 2), rel=1e-6)
     assert sc["bend_location_error_rms_m"] == pytest.approx(math.sqrt((0.2 ** 2 + 0.1 ** 2) / 2), rel=1e-6)
     sc = score_bends(tb, {k: v[[0]] for k, v in found.items()})
