@@ -113,7 +113,8 @@ def estimate_run(out: Path, est_cfg: dict, *, log=_step, logs_dir: Path | None =
             write_table(est / "solution_uncorrected.parquet", "solution", _nav_table(dr))
         st.step(names[4])
         best = sol.table
-        bends, prof = bends_from_logs(best, logs)
+        bend_notes = []
+        bends, prof = bends_from_logs(best, logs, notes=bend_notes)
         chainage0 = meta_value(logs.meta, "launch_chainage", "m", 0.0) or 0.0
         if chainage0:                      # solution arclength 0 = launch: shift to pipeline chainage
             bends = {**bends, **{c: np.asarray(bends[c], float) + chainage0 for c in ("s_start_m", "s_end_m")}}
@@ -134,7 +135,7 @@ def estimate_run(out: Path, est_cfg: dict, *, log=_step, logs_dir: Path | None =
                "settings": dict(est_cfg), "heading_consider": cfg.heading_consider, "marker_adjust": cfg.marker_adjust,
                "auto_noise": cfg.auto_noise, "launch_chainage_m": float(chainage0),
                "imu_samples": n_imu, "wall_s": wall, "imu_samples_per_s": n_imu / max(wall, 1e-9),
-               "init": {"notes": list(getattr(init, "notes", []))}, "notes": list(sol.notes)}
+               "init": {"notes": list(getattr(init, "notes", []))}, "notes": list(sol.notes), "bend_notes": bend_notes}
     from estimator.health import health_report, one_line
 
     summary["health"] = health_report(sol)
