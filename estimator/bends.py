@@ -450,7 +450,7 @@ def _running_median(x, n):
 
 
 def line_distance(solution_table, odo_time_s, odo_distance_m, *, bin_s: float = 1.0, ref_s: float = 10.0,
-                  slip_frac: float = 0.8):
+                  slip_frac: float = 0.8, turn=None, elbow_radius_m: float = 3.0):
     """Distance travelled along the line at the solution's times [m], from the launch.
 
     The odometer's, except where its wheel slips: a 1 s bin (``bin_s``; weld shocks and wheel bounce
@@ -460,7 +460,12 @@ def line_distance(solution_table, odo_time_s, odo_distance_m, *, bin_s: float = 
     less). There the speed is the solution's velocity along its own tangent, held between the
     odometer's speed (a wheel does not roll faster than its contact point: sensors/odometer.py) and
     the reference speed (a filter whose velocity runs away at an unobservable stretch cannot take the
-    chainage with it)."""
+    chainage with it). With ``turn`` = (time_s, |omega| across the tangent [rad/s]) from the gyros, a bin
+    in which the pig turns faster than v_ref / ``elbow_radius_m`` (it is in an elbow) is treated the
+    same way: the twin's wheel skids in elbows (bends-v1-1mps-v2 truth: rolled 2.29 m against a 2.44 m
+    contact path through the 1.5D elbow, 4.21 / 4.46 m through a 5D one, 23.4 / 26.0 m through the
+    vertical elbows) without reading 20 % slow over a whole second, while in a field bend it rolls
+    (``bends_from_logs``: 10 D_o, between the 5D elbows and the 20-40D field bends of the specs)."""
     t = np.asarray(solution_table["time_s"], float)
     to, do = np.asarray(odo_time_s, float), np.asarray(odo_distance_m, float)
     od = np.interp(t, to, do)
@@ -470,6 +475,12 @@ def line_distance(solution_table, odo_time_s, odo_distance_m, *, bin_s: float = 
     v_bin = np.diff(np.interp(edges, to, do)) / bin_s
     v_ref = _running_max(_running_median(v_bin, 2), max(1, int(round(ref_s / bin_s))))
     slip = v_bin < slip_frac * v_ref
+    if turn is not None:
+        tt, w = np.asarray(turn[0], float), np.asarray(turn[1], float)
+        k = np.clip(np.searchsorted(edges, tt, side="right") - 1, 0, len(v_bin) - 1)
+        w_max = np.zeros(len(v_bin))
+        np.maximum.at(w_max, k, w)
+        slip |= w_max > np.maximum(v_ref, 0.05) / elbow_radius_m
     i_bin = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, len(v_bin) - 1)
     tang = tangent_from_attitude(solution_table["heading_rad"], solution_table["pitch_rad"])
     vel = np.stack([np.asarray(solution_table[c], float) for c in ("vel_e_mps", "vel_n_mps", "vel_u_mps")], axis=1)
@@ -569,21 +580,29 @@ def gyro_bend_angles(bends: dict, prof: dict, sol, imu_t, dtheta, *, straight_m:
 
 
 def bends_from_logs(solution_table, logs, *, gyro_arw_radps_rthz: float | None = None, gyro_angles: bool = True,
-                    smooth_m: float = 0.2, notes: list | None = None) -> tuple[dict, dict]:
+                    smooth_m: float = 0.2, notes: list | None = None,
+                    outer_diameter_m: float = 0.3239) -> tuple[dict, dict]:
     """(bends table, curvature profile) of a solution with its logs (estimator.io.Logs), arclength from launch.
 
     The line distance is ``line_distance`` (odometer, the solution's speed where the wheel slips) when the
     logs have an odometer; with ``gyro_angles`` the tangent is the gyros' own (``gyro_attitude_table``)
     and each bend's angle and plane come from the gyros across it (``gyro_bend_angles``); the detection
     threshold uses the gyro's angle random walk (``gyro_arw_radps_rthz``, else the log's IMU datasheet in
-    meta.json, else the geometric bound alone). ``notes`` gets a line per bend the gyro clipped in."""
+    meta.json, else the geometric bound alone). ``notes`` gets a line per bend the gyro clipped in.
+    ``outer_diameter_m`` (estimator.strain's) sets the elbow radius of ``line_distance``, 10 D_o."""
     from .datasheet import datasheet_from_meta
     from .io import imu_arrays
 
     sol = solution_table
     odo = getattr(logs, "odometer", None)
     if odo is not None and len(odo.get("time_s", [])) > 1:
-        sol = dict(sol, arclength_m=line_distance(sol, odo["time_s"], odo["odo_distance_m"]))
+        turn = None
+        if gyro_angles:
+            t, dth, _ = imu_arrays(logs)
+            dt = np.maximum(np.diff(t), 1e-12)
+            turn = (t[1:], np.hypot(dth[1:, 1], dth[1:, 2]) / dt)
+        sol = dict(sol, arclength_m=line_distance(sol, odo["time_s"], odo["odo_distance_m"], turn=turn,
+                                                  elbow_radius_m=10.0 * outer_diameter_m))
     ds = datasheet_from_meta(getattr(logs, "meta", None) or {})
     if gyro_arw_radps_rthz is None and ds is not None and ds.gyro.get("arw_deg_rth"):
         gyro_arw_radps_rthz = math.radians(float(ds.gyro["arw_deg_rth"])) / 60.0

@@ -116,8 +116,12 @@ def _bends_and_strain(args, logs, table, out, info):
     noise = getattr(args, "_noise_model", None)
     if noise is not None:
         arw = noise.gyro_arw_radps_rthz
+    od = args.pipe_od_m if getattr(args, "pipe_od_m", None) is not None else \
+        meta_value(logs.meta, "pipe_outer_diameter", "m", None) or DEFAULT_OD_M
+    if not (math.isfinite(od) and 0 < od <= 5.0):
+        raise InputError(f"must be a pipe outer diameter in (0, 5] m, got {od}", field="--pipe-od-m")
     notes = []
-    bends, prof = bends_from_logs(table, logs, gyro_arw_radps_rthz=arw,
+    bends, prof = bends_from_logs(table, logs, gyro_arw_radps_rthz=arw, outer_diameter_m=od,
                                   gyro_angles=not getattr(args, "no_gyro_bend_angles", False), notes=notes)
     info["bend_notes"] = notes
     chainage0 = meta_value(logs.meta, "launch_chainage", "m", 0.0)
@@ -136,10 +140,6 @@ def _bends_and_strain(args, logs, table, out, info):
     out.mkdir(parents=True, exist_ok=True)
     write_text_atomic(out / "curvature.csv", buf.getvalue())
     if not getattr(args, "no_strain", False):
-        od = args.pipe_od_m if getattr(args, "pipe_od_m", None) is not None else \
-            meta_value(logs.meta, "pipe_outer_diameter", "m", None) or DEFAULT_OD_M
-        if not (math.isfinite(od) and 0 < od <= 5.0):
-            raise InputError(f"must be a pipe outer diameter in (0, 5] m, got {od}", field="--pipe-od-m")
         st = strain_profile(prof, od)
         write_table(out / "strain.parquet", "strain", st, metadata={"outer_diameter_m": float(od)})
         info["strain"] = {"outer_diameter_m": float(od), "max_total": float(np.max(st["strain_total"]))}

@@ -58,13 +58,20 @@ def _step(msg):
     print(f"[{time.strftime('%H:%M:%S')}] {msg}", file=sys.stderr, flush=True)
 
 
+def _outer_diameter(logs) -> float:
+    """The pipe outer diameter as `pigtwin estimate` takes it without --pipe-od-m (estimator.strain)."""
+    from estimator.io import meta_value
+    from estimator.strain import DEFAULT_OD_M
+
+    return float(meta_value(logs.meta, "pipe_outer_diameter", "m", None) or DEFAULT_OD_M)
+
+
 def _write_strain(est: Path, prof: dict, chainage0: float, logs) -> None:
     """est/strain.parquet (issue 16): the bending strain along the line, outer diameter as `pigtwin estimate`."""
-    from estimator.io import meta_value
-    from estimator.strain import DEFAULT_OD_M, strain_profile
+    from estimator.strain import strain_profile
     from navcore.schema import write_table
 
-    od = meta_value(logs.meta, "pipe_outer_diameter", "m", None) or DEFAULT_OD_M
+    od = _outer_diameter(logs)
     st = strain_profile(dict(prof, s_m=prof["s_m"] + chainage0), od)
     write_table(est / "strain.parquet", "strain", st, metadata={"outer_diameter_m": float(od)})
 
@@ -114,7 +121,7 @@ def estimate_run(out: Path, est_cfg: dict, *, log=_step, logs_dir: Path | None =
         st.step(names[4])
         best = sol.table
         bend_notes = []
-        bends, prof = bends_from_logs(best, logs, notes=bend_notes)
+        bends, prof = bends_from_logs(best, logs, notes=bend_notes, outer_diameter_m=_outer_diameter(logs))
         chainage0 = meta_value(logs.meta, "launch_chainage", "m", 0.0) or 0.0
         if chainage0:                      # solution arclength 0 = launch: shift to pipeline chainage
             bends = {**bends, **{c: np.asarray(bends[c], float) + chainage0 for c in ("s_start_m", "s_end_m")}}

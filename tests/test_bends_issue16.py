@@ -161,3 +161,20 @@ def test_estimate_refuses_a_bad_outer_diameter(tmp_path):
                         str(tmp_path / "o"), "--pipe-od-m", "-1"], capture_output=True, text=True)
     assert r.returncode == 2 and "--pipe-od-m" in r.stderr and len(r.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "o").exists()
+
+
+def test_line_distance_in_an_elbow_uses_the_solution_speed_not_in_a_field_bend():
+    """The wheel reads 10 % slow for 2 s while the gyros say the pig turns at 1 rad/s (a 1 m radius elbow
+    at 1 m/s): the solution's speed is used there (the chainage 0.2 m better); the same under-read in a
+    36.5 m radius bend (the seed track) is kept, since only elbows (radius < 10 D_o) make a wheel skid."""
+    t = np.arange(0.0, 40.0, 0.01)
+    in_bend = (t > 20.0) & (t < 22.0)
+    odo = np.cumsum(np.r_[0.0, np.where(in_bend[1:], 0.9, 1.0) * np.diff(t)])
+    sol = {"time_s": t, "heading_rad": np.zeros_like(t), "pitch_rad": np.zeros_like(t),
+           "vel_e_mps": np.zeros_like(t), "vel_n_mps": np.ones_like(t), "vel_u_mps": np.zeros_like(t)}
+    elbow = (t, np.where(in_bend, 1.0, 0.0))
+    field = (t, np.where(in_bend, 1.0 / 36.5, 0.0))
+    d_elbow = line_distance(sol, t, odo, turn=elbow, elbow_radius_m=3.0)
+    d_field = line_distance(sol, t, odo, turn=field, elbow_radius_m=3.0)
+    assert d_elbow[-1] == pytest.approx(t[-1], abs=0.02)
+    assert d_field[-1] == pytest.approx(odo[-1], abs=0.02) and odo[-1] == pytest.approx(t[-1] - 0.2, abs=0.02)
