@@ -274,7 +274,8 @@ def _interpretation(rows: list[dict], scores: dict, verdict: list[str]) -> str:
         sc = scores.get(r["name"], {})
         b = sc.get("bends")
         if b:
-            sent += f"; {b.get('bends_matched', 0)} of {b.get('bends_true')} bends found ({b.get('bends_found')} detected)"
+            sent += (f"; {b.get('bends_matched', 0)} of {b.get('bends_true')} bends of >= {b.get('bend_min_angle_deg', 3):g} deg "
+                     f"found ({b.get('bends_detected', b.get('bends_found'))} detected)")
         ps.append(sent + ".")
     s = by.get("scenario")
     if s and s.get("label") == "the seed's method":

@@ -252,7 +252,7 @@ def score_bends(true_bends: dict, found: dict, *, tol_m: float | None = None,
                 else:
                     n_dont_care += 1
     n_true, n_found, tp = int(scored.sum()), n_found_all - n_dont_care, len(matches)
-    out = {"bends_true": n_true, "bends_found": n_found, "bends_matched": tp,
+    out = {"bends_true": n_true, "bends_found": n_found, "bends_matched": tp, "bends_detected": int(n_found_all),
            "bends_not_scored": int(n_all - n_true), "bend_min_angle_deg": float(min_angle_deg),
            "bend_precision": float(tp / n_found) if n_found else float("nan"),
            "bend_recall": float(tp / n_true) if n_true else float("nan")}
