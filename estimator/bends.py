@@ -629,6 +629,9 @@ def bends_from_logs(solution_table, logs, *, gyro_arw_radps_rthz: float | None =
     return bends, prof
 
 
+_BLOCK = 65536
+
+
 def _rodrigues(rv):
     """Rotation matrices (N, 3, 3) of rotation vectors rv (N, 3)."""
     ang = np.linalg.norm(rv, axis=1)
@@ -661,12 +664,15 @@ def gyro_attitude_table(solution_table, imu_t, dtheta) -> dict:
     q = np.stack([np.asarray(sol[c], float) for c in ("q_x", "q_y", "q_z", "q_w")], 1)
     c_nb = dcm_from_quat(q / np.linalg.norm(q, axis=1, keepdims=True))
     dth -= np.einsum("kji,kj->ki", c_nb[:-1], geo.earth_rate_n(np.asarray(sol["lat_rad"], float)[:-1])) * dt
-    inc = _rodrigues(dth)
-    out_c = np.empty((len(ts), 3, 3))
+    roll, pitch, heading = (np.empty(len(ts)) for _ in range(3))
     r = c_nb[0]
-    out_c[0] = r
-    for i in range(len(inc)):
-        r = r @ inc[i]
-        out_c[i + 1] = r
-    roll, pitch, heading = euler_from_dcm(out_c)
+    roll[0], pitch[0], heading[0] = euler_from_dcm(r)
+    for b0 in range(0, len(dth), _BLOCK):          # blocks: a 10 km line's 1e6 epochs in bounded memory
+        inc = _rodrigues(dth[b0:b0 + _BLOCK])
+        out_c = np.empty((len(inc), 3, 3))
+        for i in range(len(inc)):
+            r = r @ inc[i]
+            out_c[i] = r
+        roll[b0 + 1:b0 + 1 + len(inc)], pitch[b0 + 1:b0 + 1 + len(inc)], heading[b0 + 1:b0 + 1 + len(inc)] = \
+            euler_from_dcm(out_c)
     return dict(sol, roll_rad=roll, pitch_rad=pitch, heading_rad=heading)
