@@ -178,3 +178,24 @@ def test_line_distance_in_an_elbow_uses_the_solution_speed_not_in_a_field_bend()
     d_field = line_distance(sol, t, odo, turn=field, elbow_radius_m=3.0)
     assert d_elbow[-1] == pytest.approx(t[-1], abs=0.02)
     assert d_field[-1] == pytest.approx(odo[-1], abs=0.02) and odo[-1] == pytest.approx(t[-1] - 0.2, abs=0.02)
+
+
+def test_a_bend_the_gyro_clipped_in_is_flagged_and_reads_low():
+    """A 90 deg 1.5D elbow (R 0.45 m) at 3 m/s turns at 382 deg/s; a 150 deg/s gyro (the yang2012-mems
+    datasheet range) clips: the angle comes out at about 150/382 of 90 deg and the bend gets a note."""
+    sol, t, dth, _ = _turn_run(90.0, 0.45, v=3.0)
+    lim = math.radians(150.0) * np.diff(t, prepend=t[0])
+    clipped = np.clip(dth, -lim[:, None], lim[:, None])
+    ds = {"gyro": {"arw_deg_rth": 3.0, "bias_instability_deg_h": 72.0, "range_deg_s": 150.0},
+          "accel": {"vrw_ug_rthz": 110.0, "bias_instability_ug": 100.0, "range_g": 1.7}}
+
+    class Logs:
+        meta = {"imu_datasheet": ds}
+        odometer = None
+        imu = {"time_s": t, **{f"dtheta_{a}_rad": clipped[:, i] for i, a in enumerate("xyz")},
+               **{f"dvel_{a}_mps": np.zeros(len(t)) for a in "xyz"}}
+
+    notes = []
+    b, _ = bends_from_logs(sol, Logs(), notes=notes)
+    assert len(b["bend_id"]) == 1 and len(notes) == 1 and "clipped" in notes[0]
+    assert math.degrees(b["angle_rad"][0]) == pytest.approx(90.0 * 150.0 / math.degrees(3.0 / 0.45), rel=0.05)
