@@ -535,6 +535,80 @@ def _quiet_bounds(prof, s0, s1, k_floor):
     return min(s0, float(s[i]) - w), max(s1, float(s[j]) + w)
 
 
+def _angle_windows(prof, s0s, s1s, i, k_floor, straight_m):
+    """(lo, a, b, hi) arclengths: the straight before bend i is [lo, a], the one after [b, hi]."""
+    s = prof["s_m"]
+    n = len(s0s)
+    a, b = _quiet_bounds(prof, s0s[i], s1s[i], k_floor) if k_floor > 0 else (s0s[i], s1s[i])
+    lo = max(s[0], a - straight_m, (s1s[i - 1] if i > 0 else -np.inf))
+    hi = min(s[-1], b + straight_m, (s0s[i + 1] if i + 1 < n else np.inf))
+    return lo, max(a, lo), min(b, hi), hi
+
+
+def _accel_pitch(imu_t, dvel, ka, kb, prof, ta, tb, sf_sigma: float = 0.005, acc_sigma_mps2: float = 0.5):
+    """Pitch on a straight from the accelerometers over IMU samples ka..kb (no centripetal part there):
+    the mean specific force across body x is ``g cos(pitch)`` and along it ``a + g sin(pitch)``, a the
+    along-track acceleration from the line distance. Both readings, weighted by their errors: the
+    cross-axis one by the accelerometers' scale factor / misalignment (``sf_sigma``, the yang2012-mems
+    datasheet's 5000 ppm and 5 mrad) over ``|sin(pitch)|``, the along-axis one by the acceleration of a
+    wheel that may be slipping there (``acc_sigma_mps2``, 0.05 g) over ``g cos(pitch)``."""
+    f = np.asarray(dvel[ka + 1:kb + 1], float).sum(axis=0) / max(imu_t[kb] - imu_t[ka], 1e-9)
+    tt, ss = prof["time_s"], prof["s_m"]
+
+    def speed(t):
+        h = 0.1
+        return (np.interp(t + h, tt, ss) - np.interp(t - h, tt, ss)) / (2 * h)
+
+    g = 9.80665    # standard gravity: the local value differs by < 0.3 %, under sf_sigma
+    acc = (speed(tb) - speed(ta)) / max(tb - ta, 1e-9)
+    p_x = math.asin(max(-1.0, min(1.0, (f[0] - acc) / g)))
+    p_c = math.copysign(math.acos(max(-1.0, min(1.0, math.hypot(f[1], f[2]) / g))), p_x)
+    s_c = sf_sigma / max(abs(math.sin(p_c)), 1e-3)
+    s_x = acc_sigma_mps2 / (g * max(math.cos(p_x), 1e-3))
+    w_c, w_x = 1.0 / s_c ** 2, 1.0 / s_x ** 2
+    return (w_c * p_c + w_x * p_x) / (w_c + w_x)
+
+
+def clipped_bend_pitch(bends: dict, prof: dict, sol, imu_t, dtheta, dvel, clip_t, *, straight_m: float = 1.0,
+                       k_floor: float = 0.0) -> dict:
+    """Bends the gyro clipped in (``clip_t``: times of a gyro axis at its datasheet range) get the pitch
+    of their end tangents from the accelerometers on the straights either side (``_accel_pitch``)
+    instead of the clipped gyro's; the heading change stays the gyros' (a vertical elbow clips body y,
+    which only carries pitch). The filter, fed the same clipped gyro, is no better there."""
+    n = len(bends["bend_id"])
+    clip_t = np.sort(np.asarray(clip_t, float))
+    if n == 0 or clip_t.size == 0:
+        return bends
+    from navcore.rotations import dcm_from_quat
+
+    s, tp = prof["s_m"], prof["time_s"]
+    imu_t = np.asarray(imu_t, float)
+    ts = np.asarray(sol["time_s"], float)
+    out = {k: np.array(v, copy=True) for k, v in bends.items()}
+    s0s, s1s = np.asarray(bends["s_start_m"], float), np.asarray(bends["s_end_m"], float)
+    for i in range(n):
+        t_lo, t0, t1, t_hi = np.interp(_angle_windows(prof, s0s, s1s, i, k_floor, straight_m), s, tp)
+        if not np.any((clip_t >= t_lo) & (clip_t <= t_hi)):
+            continue
+        k_lo, k0, k1, k_hi = np.searchsorted(imu_t, [t_lo, t0, t1, t_hi])
+        k_hi = min(k_hi, len(imu_t) - 1)
+        if not (k_lo < k0 <= k1 < k_hi):
+            continue
+        x = _body_x_track(imu_t, dtheta, k_lo, k_hi, sol)
+        q = np.array([np.interp(imu_t[k_lo], ts, np.asarray(sol[c], float)) for c in ("q_x", "q_y", "q_z", "q_w")])
+        c_nb = dcm_from_quat(q / np.linalg.norm(q))
+        ta = c_nb @ _unit(x[:k0 - k_lo + 1].mean(axis=0))
+        tb = c_nb @ _unit(x[k1 - k_lo:].mean(axis=0))
+        pa = _accel_pitch(imu_t, dvel, k_lo, k0, prof, imu_t[k_lo], imu_t[k0])
+        pb = _accel_pitch(imu_t, dvel, k1, k_hi, prof, imu_t[k1], imu_t[k_hi])
+        ha, hb = math.atan2(ta[0], ta[1]), math.atan2(tb[0], tb[1])
+        ta2, tb2 = tangent_from_attitude(ha, pa), tangent_from_attitude(hb, pb)
+        out["angle_rad"][i] = math.acos(max(-1.0, min(1.0, float(ta2 @ tb2))))
+        if out["angle_rad"][i] > 0:
+            out["radius_m"][i] = (s1s[i] - s0s[i]) / out["angle_rad"][i]
+    return out
+
+
 def gyro_bend_angles(bends: dict, prof: dict, sol, imu_t, dtheta, *, straight_m: float = 1.0,
                      k_floor: float = 0.0) -> dict:
     """Each bend's angle (and plane roll) from the gyros across it: the angle between the pig's mean
@@ -554,11 +628,7 @@ def gyro_bend_angles(bends: dict, prof: dict, sol, imu_t, dtheta, *, straight_m:
     out = {k: np.array(v, copy=True) for k, v in bends.items()}
     s0s, s1s = np.asarray(bends["s_start_m"], float), np.asarray(bends["s_end_m"], float)
     for i in range(n):
-        a, b = _quiet_bounds(prof, s0s[i], s1s[i], k_floor) if k_floor > 0 else (s0s[i], s1s[i])
-        lo = max(s[0], a - straight_m, (s1s[i - 1] if i > 0 else -np.inf))
-        hi = min(s[-1], b + straight_m, (s0s[i + 1] if i + 1 < n else np.inf))
-        a, b = max(a, lo), min(b, hi)
-        t_lo, t0, t1, t_hi = np.interp([lo, a, b, hi], s, tp)
+        t_lo, t0, t1, t_hi = np.interp(_angle_windows(prof, s0s, s1s, i, k_floor, straight_m), s, tp)
         k_lo, k0, k1, k_hi = np.searchsorted(imu_t, [t_lo, t0, t1, t_hi])
         k_hi = min(k_hi, len(imu_t) - 1)
         if not (k_lo < k0 <= k1 < k_hi):
@@ -581,7 +651,7 @@ def gyro_bend_angles(bends: dict, prof: dict, sol, imu_t, dtheta, *, straight_m:
 
 def bends_from_logs(solution_table, logs, *, gyro_arw_radps_rthz: float | None = None, gyro_angles: bool = True,
                     smooth_m: float = 0.2, notes: list | None = None,
-                    outer_diameter_m: float = 0.3239) -> tuple[dict, dict]:
+                    outer_diameter_m: float = 0.3239, clipped_pitch: bool = True) -> tuple[dict, dict]:
     """(bends table, curvature profile) of a solution with its logs (estimator.io.Logs), arclength from launch.
 
     The line distance is ``line_distance`` (odometer, the solution's speed where the wheel slips) when the
@@ -608,7 +678,7 @@ def bends_from_logs(solution_table, logs, *, gyro_arw_radps_rthz: float | None =
         gyro_arw_radps_rthz = math.radians(float(ds.gyro["arw_deg_rth"])) / 60.0
     use_gyro = gyro_angles and "q_w" in sol
     if use_gyro:
-        t, dth, _ = imu_arrays(logs)
+        t, dth, dv = imu_arrays(logs)
         att = gyro_attitude_table(sol, t, dth)
     prof = curvature_profile(att if use_gyro else sol, smooth_m=smooth_m)
     bends = detect_bends(sol, profile=prof, gyro_arw_radps_rthz=gyro_arw_radps_rthz)
@@ -617,9 +687,12 @@ def bends_from_logs(solution_table, logs, *, gyro_arw_radps_rthz: float | None =
         k_floor = 0.5 * detection_threshold(prof, 100.0, gyro_arw_radps_rthz)
         bends = gyro_bend_angles(bends, prof, sol, t, dth, k_floor=k_floor)
         rng = math.radians(float(ds.gyro.get("range_deg_s", math.inf))) if ds is not None else math.inf
-        if notes is not None and math.isfinite(rng):
+        if math.isfinite(rng):
             rate = np.abs(dth[1:]) / np.maximum(np.diff(t), 1e-12)[:, None]
             clip_t = t[1:][(rate >= 0.98 * rng).any(axis=1)]
+            if clipped_pitch:
+                bends = clipped_bend_pitch(bends, prof, sol, t, dth, dv, clip_t, k_floor=k_floor)
+        if notes is not None and math.isfinite(rng):
             t0s, t1s = np.interp(bends["s_start_m"], prof["s_m"], prof["time_s"]), \
                 np.interp(bends["s_end_m"], prof["s_m"], prof["time_s"])
             for i, (a0, a1) in enumerate(zip(t0s, t1s)):

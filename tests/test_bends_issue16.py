@@ -180,10 +180,7 @@ def test_line_distance_in_an_elbow_uses_the_solution_speed_not_in_a_field_bend()
     assert d_field[-1] == pytest.approx(odo[-1], abs=0.02) and odo[-1] == pytest.approx(t[-1] - 0.2, abs=0.02)
 
 
-def test_a_bend_the_gyro_clipped_in_is_flagged_and_reads_low():
-    """A 90 deg 1.5D elbow (R 0.45 m) at 3 m/s turns at 382 deg/s; a 150 deg/s gyro (the yang2012-mems
-    datasheet range) clips: the angle comes out at about 150/382 of 90 deg and the bend gets a note."""
-    sol, t, dth, _ = _turn_run(90.0, 0.45, v=3.0)
+def _clipped_logs(t, dth, dvel):
     lim = math.radians(150.0) * np.diff(t, prepend=t[0])
     clipped = np.clip(dth, -lim[:, None], lim[:, None])
     ds = {"gyro": {"arw_deg_rth": 3.0, "bias_instability_deg_h": 72.0, "range_deg_s": 150.0},
@@ -193,9 +190,46 @@ def test_a_bend_the_gyro_clipped_in_is_flagged_and_reads_low():
         meta = {"imu_datasheet": ds}
         odometer = None
         imu = {"time_s": t, **{f"dtheta_{a}_rad": clipped[:, i] for i, a in enumerate("xyz")},
-               **{f"dvel_{a}_mps": np.zeros(len(t)) for a in "xyz"}}
+               **{f"dvel_{a}_mps": dvel[:, i] for i, a in enumerate("xyz")}}
+    return Logs()
 
+
+def test_a_horizontal_bend_the_gyro_clipped_in_is_flagged_and_reads_low():
+    """A 90 deg 1.5D elbow (R 0.45 m) at 3 m/s turns at 382 deg/s; a 150 deg/s gyro (the yang2012-mems
+    datasheet range) clips: the heading change (nothing else sees it) comes out at about 150/382 of
+    90 deg and the bend gets a note."""
+    sol, t, dth, _ = _turn_run(90.0, 0.45, v=3.0)
+    dvel = np.zeros((len(t), 3))
+    dvel[1:, 2] = 9.80665 * np.diff(t)                 # level, constant speed: f = (0, 0, g)
     notes = []
-    b, _ = bends_from_logs(sol, Logs(), notes=notes)
+    b, _ = bends_from_logs(sol, _clipped_logs(t, dth, dvel), notes=notes)
     assert len(b["bend_id"]) == 1 and len(notes) == 1 and "clipped" in notes[0]
     assert math.degrees(b["angle_rad"][0]) == pytest.approx(90.0 * 150.0 / math.degrees(3.0 / 0.45), rel=0.05)
+
+
+def test_a_vertical_bend_the_gyro_clipped_in_gets_its_pitch_from_the_accelerometers():
+    """A 45 deg climb through a 3D elbow (R 0.9 m) at 3 m/s: 191 deg/s about body y, clipped at 150 deg/s
+    (the gyros alone give ~35 deg); the accelerometers on the straights either side (f = g (sin p, 0,
+    cos p) at constant speed) give the pitch change: 45 deg to 0.1 deg."""
+    v, r, ang = 3.0, 0.9, math.radians(45.0)
+    sol, t, _, (s0, s1) = _turn_run(45.0, r, v=v)
+    s = v * t
+    pitch = ang * np.clip((s - s0) / (s1 - s0), 0.0, 1.0)
+    c_nb = dcm_from_euler(np.zeros_like(pitch), pitch, np.zeros_like(pitch))
+    dth = np.zeros((len(t), 3))
+    dth[1:, 1] = -np.diff(pitch)                      # nose up is a negative rotation about body y (left)
+    dth[1:] += np.einsum("kji,j->ki", c_nb, geo.earth_rate_n(np.array(LAT0)))[1:] * np.diff(t)[:, None]
+    dvel = np.zeros((len(t), 3))
+    dvel[1:] = 9.80665 * np.stack([np.sin(pitch), np.zeros_like(pitch), np.cos(pitch)], 1)[1:] * np.diff(t)[:, None]
+    k = slice(None, None, 2)
+    q = quat_from_dcm(c_nb[k])
+    sol = dict(sol, heading_rad=np.zeros_like(s[k]), pitch_rad=pitch[k], q_x=q[:, 0], q_y=q[:, 1], q_z=q[:, 2],
+               q_w=q[:, 3], lat_rad=LAT0 + np.cumsum(np.r_[0.0, np.cos(pitch[k][1:]) * np.diff(s[k])]) / 6.37e6,
+               lon_rad=np.full_like(s[k], 2.1), height_m=np.cumsum(np.r_[0.0, np.sin(pitch[k][1:]) * np.diff(s[k])]),
+               vel_e_mps=np.zeros_like(s[k]), vel_n_mps=v * np.cos(pitch[k]), vel_u_mps=v * np.sin(pitch[k]))
+    notes = []
+    b, _ = bends_from_logs(sol, _clipped_logs(t, dth, dvel), notes=notes)
+    assert len(b["bend_id"]) == 1 and len(notes) == 1
+    assert math.degrees(b["angle_rad"][0]) == pytest.approx(45.0, abs=0.1)
+    b0, _ = bends_from_logs(sol, _clipped_logs(t, dth, dvel), clipped_pitch=False)
+    assert math.degrees(b0["angle_rad"][0]) < 40.0
