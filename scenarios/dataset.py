@@ -512,7 +512,8 @@ truth = pd.concat({{run_id(p): pd.read_parquet(p) for p in sorted(glob.glob("DIR
 
 - `manifest.parquet`: run id, seed, scenario hash, status, sizes, checksums (columns below).
 - `runs/<run id>/`: `scenario.yaml` + `pipeline/spec.yaml` (the drawn scenario: `pigtwin simulate
-  runs/<id>/scenario.yaml` reproduces the run), `truth.parquet`, `events.parquet`, `twin.json`,
+  runs/<id>/scenario.yaml` reproduces the run), `truth.parquet` (+ `truth_hf.parquet` when the family sets
+  `twin.imu_hf_rate_hz`: the weld / vibration motion above the truth's band), `events.parquet`, `twin.json`,
   `labels/`, `logs/` (+ `logs/meta.json`: rates, the true sensor model and its per-run draws),
   `done.json` (sha256 and size of every file; written last).
 - `failures/<run id>.json`: runs that failed twice, with their error.

@@ -237,7 +237,7 @@ def mc_one(p: dict) -> dict:
     if not p.get("keep_logs"):
         for sub in ("logs", "labels"):
             shutil.rmtree(tmp / sub, ignore_errors=True)
-        for f in ("truth.parquet", "events.parquet"):
+        for f in ("truth.parquet", "truth_hf.parquet", "events.parquet"):
             (tmp / f).unlink(missing_ok=True)
     from navcore.schema import atomic_path
 
