@@ -13,8 +13,11 @@ white noise and constant biases), odometer and pendulums at 100 Hz. Measured on 
 - traced peak memory (tracemalloc) of one UKF+smoother estimate per IMU sample (the input logs,
   already allocated, are not counted; the unaided solution is).
 
+- UKF / EKF + the pipeline-aware observations (issue 16: every ``use_straight_joint`` /
+  ``use_joint_length`` switch this tree has, on): throughput against the same filter without them.
+
 Targets: UKF >= 100,000 IMU samples/s, EKF >= 200,000; smoother adds at most the filter's time;
-peak memory < 1 kB per IMU sample.
+peak memory < 1 kB per IMU sample; with the pipeline observations >= 0.8x without.
 
     python benchmarks/bench_estimator.py [--hours 1.0] [--repeats 4]
     python benchmarks/bench_estimator.py --baseline /tmp/pigtwin-base [--rounds 2]
@@ -152,16 +155,23 @@ def main(argv=None) -> int:
                             pendulum={k: v[:2000] for k, v in logs.pendulum.items()}, markers=None, meta={})
     # every timed configuration once: the kernel is generated per filter and smoothing, so a
     # configuration not warmed up would time its first load from the numba cache
+    from dataclasses import fields
+    pipeline_obs = {f.name: True for f in fields(EstimatorConfig) if f.name in ("use_straight_joint", "use_joint_length")}
     t0 = time.perf_counter()
     for f in ("ukf", "ekf"):
         for sm in (True, False):
             estimate(short, init, EstimatorConfig(filter=f, smooth=sm, use_zupt=False), unaided=sm)
+        if pipeline_obs:
+            estimate(short, init, EstimatorConfig(filter=f, smooth=False, use_zupt=False, **pipeline_obs), unaided=False)
     compile_s = time.perf_counter() - t0
 
     # repeats interleaved round-robin over the configurations (the machine's load drifts over
     # minutes: best-of per configuration then compares like with like)
     configs = {f"{f}{'+smoother' if sm else ''}": EstimatorConfig(filter=f, smooth=sm, use_zupt=False)
                for f in ("ukf", "ekf") for sm in (False, True)}
+    if pipeline_obs:
+        configs.update({f"{f}+pipeline": EstimatorConfig(filter=f, smooth=False, use_zupt=False, **pipeline_obs)
+                        for f in ("ukf", "ekf")})
     best = {k: np.inf for k in configs}
     used = {}
     for _ in range(a.repeats):
@@ -183,6 +193,9 @@ def main(argv=None) -> int:
         "rows": rows,
         "smoother_extra_over_filter": {f: rows[f + "+smoother"]["seconds"] / rows[f]["seconds"] - 1 for f in ("ukf", "ekf")},
         "peak_bytes_per_imu_sample": peak / n,
+        "pipeline_observations": sorted(pipeline_obs),
+        "pipeline_over_plain": {f: rows[f + "+pipeline"]["imu_samples_per_s"] / rows[f]["imu_samples_per_s"]
+                                for f in ("ukf", "ekf") if f + "+pipeline" in rows},
         "filterpy_ukf_steps_per_s": r_ukf, "filterpy_kf_steps_per_s": r_kf,
         "ratio_ukf_vs_filterpy_ukf": rows["ukf"]["imu_samples_per_s"] / 2 / r_ukf,
         "ratio_ekf_vs_filterpy_kf": rows["ekf"]["imu_samples_per_s"] / 2 / r_kf,
@@ -196,12 +209,16 @@ def main(argv=None) -> int:
         "ekf": rows["ekf"]["imu_samples_per_s"] >= 200000,
         "smoother": all(v <= 1.0 for v in res["smoother_extra_over_filter"].values()),
         "memory": res["peak_bytes_per_imu_sample"] < 1024,
+        "pipeline_observations": all(v >= 0.8 for v in res["pipeline_over_plain"].values()),
     }
     print(f"{'run':<16}{'seconds':>10}{'IMU samples/s':>16}")
     for k, r in rows.items():
         print(f"{k:<16}{r['seconds']:>10.2f}{r['imu_samples_per_s']:>16,.0f}")
     print(f"smoother extra time over the filter: " + ", ".join(f"{k} {v:+.0%}" for k, v in res['smoother_extra_over_filter'].items()))
     print(f"peak traced memory per IMU sample: {res['peak_bytes_per_imu_sample']:.0f} B")
+    if res["pipeline_over_plain"]:
+        print(f"with {', '.join(res['pipeline_observations'])}: " + ", ".join(
+            f"{k} x{v:.2f}" for k, v in res["pipeline_over_plain"].items()) + " of the throughput without (target >= 0.8)")
     print(f"filterpy in this run: UKF {r_ukf:,.0f} steps/s, KalmanFilter {r_kf:,.0f} steps/s; ours per 100 Hz "
           f"update: UKF x{res['ratio_ukf_vs_filterpy_ukf']:.0f}, EKF x{res['ratio_ekf_vs_filterpy_kf']:.0f}")
     print(f"load average {res['load_average']}; pass: {res['pass']}")
