@@ -579,24 +579,13 @@ def clipped_bend_pitch(bends: dict, prof: dict, sol, imu_t, dtheta, dvel, clip_t
     clip_t = np.sort(np.asarray(clip_t, float))
     if n == 0 or clip_t.size == 0:
         return bends
-    from navcore.rotations import dcm_from_quat
-
-    s, tp = prof["s_m"], prof["time_s"]
     imu_t = np.asarray(imu_t, float)
-    ts = np.asarray(sol["time_s"], float)
     out = {k: np.array(v, copy=True) for k, v in bends.items()}
     s0s, s1s = np.asarray(bends["s_start_m"], float), np.asarray(bends["s_end_m"], float)
-    for i in range(n):
-        t_lo, t0, t1, t_hi = np.interp(_angle_windows(prof, s0s, s1s, i, k_floor, straight_m), s, tp)
+    for i, (t_lo, t_hi), (k_lo, k0, k1, k_hi), x, c_nb in _bend_tracks(bends, prof, sol, imu_t, dtheta, straight_m,
+                                                                         k_floor):
         if not np.any((clip_t >= t_lo) & (clip_t <= t_hi)):
             continue
-        k_lo, k0, k1, k_hi = np.searchsorted(imu_t, [t_lo, t0, t1, t_hi])
-        k_hi = min(k_hi, len(imu_t) - 1)
-        if not (k_lo < k0 <= k1 < k_hi):
-            continue
-        x = _body_x_track(imu_t, dtheta, k_lo, k_hi, sol)
-        q = np.array([np.interp(imu_t[k_lo], ts, np.asarray(sol[c], float)) for c in ("q_x", "q_y", "q_z", "q_w")])
-        c_nb = dcm_from_quat(q / np.linalg.norm(q))
         ta = c_nb @ _unit(x[:k0 - k_lo + 1].mean(axis=0))
         tb = c_nb @ _unit(x[k1 - k_lo:].mean(axis=0))
         pa = _accel_pitch(imu_t, dvel, k_lo, k0, prof, imu_t[k_lo], imu_t[k0])
@@ -607,6 +596,26 @@ def clipped_bend_pitch(bends: dict, prof: dict, sol, imu_t, dtheta, dvel, clip_t
         if out["angle_rad"][i] > 0:
             out["radius_m"][i] = (s1s[i] - s0s[i]) / out["angle_rad"][i]
     return out
+
+
+def _bend_tracks(bends, prof, sol, imu_t, dtheta, straight_m, k_floor):
+    """Per bend i with full windows: (i, (t_lo, t_hi), IMU indices (k_lo, k0, k1, k_hi) of the straight before
+    / the bend / the straight after, the body-x track over [k_lo, k_hi] (``_body_x_track``), C_nb at k_lo
+    from the solution)."""
+    from navcore.rotations import dcm_from_quat
+
+    s, tp = prof["s_m"], prof["time_s"]
+    ts = np.asarray(sol["time_s"], float)
+    s0s, s1s = np.asarray(bends["s_start_m"], float), np.asarray(bends["s_end_m"], float)
+    for i in range(len(bends["bend_id"])):
+        t_lo, t0, t1, t_hi = np.interp(_angle_windows(prof, s0s, s1s, i, k_floor, straight_m), s, tp)
+        k_lo, k0, k1, k_hi = np.searchsorted(imu_t, [t_lo, t0, t1, t_hi])
+        k_hi = min(k_hi, len(imu_t) - 1)
+        if not (k_lo < k0 <= k1 < k_hi):
+            continue
+        x = _body_x_track(imu_t, dtheta, k_lo, k_hi, sol)
+        q = np.array([np.interp(imu_t[k_lo], ts, np.asarray(sol[c], float)) for c in ("q_x", "q_y", "q_z", "q_w")])
+        yield i, (t_lo, t_hi), (k_lo, k0, k1, k_hi), x, dcm_from_quat(q / np.linalg.norm(q))
 
 
 def gyro_bend_angles(bends: dict, prof: dict, sol, imu_t, dtheta, *, straight_m: float = 1.0,
@@ -620,24 +629,13 @@ def gyro_bend_angles(bends: dict, prof: dict, sol, imu_t, dtheta, *, straight_m:
     n = len(bends["bend_id"])
     if n == 0:
         return bends
-    from navcore.rotations import dcm_from_quat
-
-    s, tp = prof["s_m"], prof["time_s"]
     imu_t = np.asarray(imu_t, float)
-    ts = np.asarray(sol["time_s"], float)
     out = {k: np.array(v, copy=True) for k, v in bends.items()}
     s0s, s1s = np.asarray(bends["s_start_m"], float), np.asarray(bends["s_end_m"], float)
-    for i in range(n):
-        t_lo, t0, t1, t_hi = np.interp(_angle_windows(prof, s0s, s1s, i, k_floor, straight_m), s, tp)
-        k_lo, k0, k1, k_hi = np.searchsorted(imu_t, [t_lo, t0, t1, t_hi])
-        k_hi = min(k_hi, len(imu_t) - 1)
-        if not (k_lo < k0 <= k1 < k_hi):
-            continue
-        x = _body_x_track(imu_t, dtheta, k_lo, k_hi, sol)
+    for i, _span, (k_lo, k0, k1, k_hi), x, c_nb in _bend_tracks(bends, prof, sol, imu_t, dtheta, straight_m,
+                                                                  k_floor):
         xa, xb = _unit(x[:k0 - k_lo + 1].mean(axis=0)), _unit(x[k1 - k_lo:].mean(axis=0))
         out["angle_rad"][i] = math.acos(max(-1.0, min(1.0, float(xa @ xb))))
-        q = np.array([np.interp(imu_t[k_lo], ts, np.asarray(sol[c], float)) for c in ("q_x", "q_y", "q_z", "q_w")])
-        c_nb = dcm_from_quat(q / np.linalg.norm(q))
         ta, d = c_nb @ xa, c_nb @ (xb - xa)
         left, up = _frame(ta[None, :])
         roll = math.atan2(float(d @ up[0]), float(d @ left[0]))
