@@ -284,3 +284,79 @@ def score_welds(welds: dict, truth: dict, sol: dict) -> dict:
     return {"welds_passed": int(t_w.size), "weld_horizontal_error_rms_m": float(np.sqrt(np.mean(h ** 2))),
             "weld_horizontal_error_max_m": float(np.max(h)),
             "weld_error_3d_rms_m": float(np.sqrt(np.mean(np.sum(e ** 2, axis=1))))}
+
+
+# ----------------------------------------------------------------------------- weld tally and joint slips (issue 16)
+WELD_MATCH_TOL_M = 1.0      # a detected weld matches a labelled one within 1 m of true chainage (joints >= 6 m)
+SLIP_MIN_M = 0.2            # the issue's "slips longer than 0.2 m"
+
+
+def score_weld_detection(true_welds: dict, found: dict, truth: dict, *, tol_m: float = WELD_MATCH_TOL_M) -> dict:
+    """The weld tally (``welds.parquet`` of ``estimator.welds.detect_welds``) against the labelled welds.
+
+    Only labelled welds the pig centre passed (truth arclength from its start to its end) count. A detected
+    weld is placed on the line by the truth: its true chainage is the truth arclength at its ``time_s`` (so the
+    location error is the detector's, not the odometer's). Detected and labelled welds are matched one to one,
+    nearest first, within ``tol_m``. weld_recall = matched / labelled passed, weld_precision = matched /
+    detected, weld_location_error_{rms,max}_m over the matches (true chainage at the detection time minus the
+    weld's chainage), weld_distance_error_rms_m: the tally's odometer distance (+ launch chainage) minus the
+    weld's chainage, odometer scale and slips included."""
+    s_w = np.asarray(true_welds.get("s_m", []), float)
+    ts, s_t = np.asarray(truth["time_s"], float), np.asarray(truth["arclength_m"], float)
+    s_w = s_w[(s_w >= s_t.min()) & (s_w <= s_t.max())]
+    t_f = np.asarray(found.get("time_s", []), float)
+    s_f = np.interp(t_f, ts, s_t)
+    n_true, n_found = int(s_w.size), int(t_f.size)
+    out = {"welds_true": n_true, "welds_found": n_found}
+    if n_true == 0 or n_found == 0:
+        return {**out, "welds_matched": 0, "weld_recall": float("nan") if n_true == 0 else 0.0,
+                "weld_precision": float("nan") if n_found == 0 else 0.0}
+    pairs = sorted((abs(s_f[j] - s_w[i]), i, j) for j in range(n_found)
+                   for i in np.flatnonzero(np.abs(s_w - s_f[j]) <= tol_m))
+    used_t, used_f, m = set(), set(), []
+    for e, i, j in pairs:
+        if i not in used_t and j not in used_f:
+            used_t.add(i)
+            used_f.add(j)
+            m.append((i, j))
+    out.update({"welds_matched": len(m), "weld_recall": len(m) / n_true, "weld_precision": len(m) / n_found})
+    if m:
+        i, j = np.array(m).T
+        e = s_f[j] - s_w[i]
+        out["weld_location_error_rms_m"] = float(np.sqrt(np.mean(e ** 2)))
+        out["weld_location_error_max_m"] = float(np.max(np.abs(e)))
+        if "distance_m" in found:
+            s0 = float(s_t[0])
+            ed = np.asarray(found["distance_m"], float)[j] + s0 - s_w[i]
+            out["weld_distance_error_rms_m"] = float(np.sqrt(np.mean(ed ** 2)))
+    return out
+
+
+def score_joint_slips(true_slips: dict | None, found: dict | None, *, min_m: float = SLIP_MIN_M) -> dict:
+    """Slips found from the joint lengths (``slips.parquet``: t_start_s, t_end_s, distance_lost_m) against the
+    odometer's slip labels (labels/odometer_slips.parquet: injected and the twin's own, wheel distance lost
+    ``slip_distance_m``). Truth: labelled slips losing more than ``min_m``. Reported: slips losing more than
+    ``min_m``. slip_joint_recall = labelled slips whose interval overlaps a reported one / labelled;
+    slip_joint_precision = reported slips whose interval overlaps labelled slips losing together more than
+    min_m / 2 / reported; slip_lost_error_rms_m: reported minus labelled distance lost over the overlapping
+    matches (labelled distances summed over the reported interval)."""
+    if true_slips is None or found is None:
+        return {}
+    a = np.asarray(true_slips.get("t_start_s", []), float)
+    b = np.asarray(true_slips.get("t_end_s", []), float)
+    lost = np.asarray(true_slips.get("slip_distance_m", []), float)
+    fa, fb = np.asarray(found.get("t_start_s", []), float), np.asarray(found.get("t_end_s", []), float)
+    fl = np.asarray(found.get("distance_lost_m", []), float)
+    keep = fl > min_m
+    fa, fb, fl = fa[keep], fb[keep], fl[keep]
+    big = lost > min_m
+    ov = (a[:, None] <= fb[None, :]) & (b[:, None] >= fa[None, :])          # (labels, found) overlap
+    rec = ov[big].any(axis=1) if fa.size else np.zeros(int(big.sum()), bool)
+    lab_in = (ov * lost[:, None]).sum(axis=0) if fa.size else np.zeros(0)
+    tp = lab_in > 0.5 * min_m
+    out = {"slips_true_over_min": int(big.sum()), "slips_reported": int(fa.size), "slip_min_m": min_m,
+           "slip_joint_recall": float(rec.mean()) if big.any() else float("nan"),
+           "slip_joint_precision": float(tp.mean()) if fa.size else float("nan")}
+    if tp.any():
+        out["slip_lost_error_rms_m"] = float(np.sqrt(np.mean((fl[tp] - lab_in[tp]) ** 2)))
+    return out

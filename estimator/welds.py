@@ -1,0 +1,224 @@
+"""Girth-weld detection from the logs (issue 16): the weld tally, before any filter runs.
+
+Signature (twin/weldshock.py is the model, nothing here reads it): a girth-weld bead kicks each cup
+as the cup runs over it, so the body heaves / pitches (and sways / yaws) for ~0.1 s; the front cup
+crosses the weld first, the rear cup one cup spacing later, so a weld is a *pair* of lateral shocks
+one cup spacing apart in distance. The slow lateral specific force (gravity through the attitude,
+the centripetal acceleration of a bend) is removed exactly as in ``estimator.shocks``: the
+transient velocity u of body y and z, the integrated specific force minus its centred order-2 fit
+over +- ``shocks.HALF_WINDOW_S``. The statistic is its norm r = sqrt(u_y^2 + u_z^2) (the pig may
+roll: the plane of the kick is not known).
+
+Threshold (no score involved): ``shocks.DETECT_SIGMA`` (5) times the larger of
+  * the accelerometer's datasheet noise of u (``shocks.noise_sigma``, from ``meta.json``'s IMU
+    datasheet: VRW and the LSB), and
+  * the local background: cup-wall vibration is a real motion but not a weld; per axis it is taken
+    as zero-mean Gaussian, so r is Rayleigh with median sigma sqrt(2 ln 2); sigma_bg = running median
+    of r over +- ``BACKGROUND_S`` / sqrt(2 ln 2) (a constant-false-alarm-rate detector).
+Samples above the threshold separated by less than ``MERGE_S`` form one shock; its time is that of
+the largest r, its distance the odometer distance then.
+
+Pairing (the pig's geometry is not in a field log): the cup spacing is the mode of the odometer
+distance between consecutive shocks in ``SPACING_RANGE_M`` (the distance autocorrelation of the
+shock train at lags shorter than any joint), unless ``cup_spacing_m`` is given. Consecutive shocks
+form one weld when their distance difference is within ``PAIR_TOL`` x spacing of it, or when they
+are closer than spacing (1 + PAIR_TOL) in distance *and* less than ``PAIR_TIME_FACTOR`` x the run's
+median pair time apart (a slipping wheel: the distance stalls but the time lag stays short).
+A weld's position is the mean of its shocks' (front cup at +a, rear at -a from the pig centre: the
+mean is where the pig centre was on the weld); a single shock is a weld seen by one cup only.
+
+Confidence: 1 - exp(-(r_peak / threshold)^2 / 2) per shock (how far it stands above the Rayleigh
+background at the threshold level), combined as 1 - prod(1 - c_i) over the weld's shocks, and
+halved for a single shock (an unpaired shock may be a dent, a valve or a tee).
+
+``detect_welds(logs)`` returns a dict of equal-length arrays (the ``welds.parquet`` columns, see
+docs/estimator-io.md); ``shock_train(logs)`` the shocks themselves.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import shocks
+from .observations._util import get
+
+__all__ = ["BACKGROUND_S", "MERGE_S", "SPACING_RANGE_M", "PAIR_TOL", "SINGLE_SNR", "shock_train",
+           "cup_spacing", "detect_welds", "WELD_COLUMNS"]
+
+BACKGROUND_S = 2.0          # half window of the running background median: several shocks' lengths,
+                            # shorter than the speed / vibration changes along a line
+MERGE_S = 0.05              # samples above threshold closer than this are one shock (half the 0.1 s
+                            # response; the rear cup follows >= 0.1 s later below 5 m/s at 0.5 m)
+SPACING_RANGE_M = (0.1, 3.0)  # cup spacings of pigs for 0.1-1.5 m pipe; shorter than any joint
+PAIR_TOL = 0.25             # tolerance of a pair's distance difference, fraction of the cup spacing
+SINGLE_SNR = 2.0            # an unpaired shock enters the tally above 2 x the threshold (10 sigma: a
+                            # Rayleigh background exceedance has probability exp(-50) per sample)
+_RAYLEIGH_MEDIAN = math.sqrt(2.0 * math.log(2.0))
+
+WELD_COLUMNS = ("weld_id", "time_s", "distance_m", "confidence", "n_shocks", "t_first_s", "t_last_s",
+                "pair_spacing_m", "peak_transient_mps", "snr", "n_extra", "in_tally")
+
+
+def _running_median(x: np.ndarray, half: int) -> np.ndarray:
+    """Running median of x over +- half samples, computed on blocks of half/8 samples (block medians,
+    then the median of the blocks in the window), interpolated back to every sample."""
+    from scipy.ndimage import median_filter
+
+    n = len(x)
+    b = max(1, half // 8)
+    nb = (n + b - 1) // b
+    pad = np.full(nb * b, np.nan)
+    pad[:n] = x
+    med = np.nanmedian(pad.reshape(nb, b), axis=1)
+    med = median_filter(med, size=2 * (half // b) + 1, mode="nearest")
+    centres = np.arange(nb) * b + 0.5 * (b - 1)
+    return np.interp(np.arange(n), centres, med)
+
+
+def _imu_noise(logs, dt: float, h: int) -> float:
+    from types import SimpleNamespace
+
+    from .config import NoiseModel
+
+    # without a datasheet in meta.json: the filter's default NoiseModel VRW (as estimator.shocks)
+    vrw, lsb, _name = shocks._datasheet_noise(logs, SimpleNamespace(noise=NoiseModel()))
+    return shocks.noise_sigma(vrw, dt, h, lsb)
+
+
+def shock_train(logs) -> dict:
+    """Lateral shocks in the IMU log: time_s, r_mps (peak transient velocity), threshold_mps, snr,
+    distance_m (odometer distance at the shock, NaN without an odometer) and the sigmas used."""
+    imu = get(logs, "imu")
+    t = np.asarray(imu["time_s"], float)
+    empty = {"time_s": np.zeros(0), "r_mps": np.zeros(0), "threshold_mps": np.zeros(0), "snr": np.zeros(0),
+             "distance_m": np.zeros(0), "noise_sigma_mps": float("nan")}
+    if len(t) < 10:
+        return empty
+    dt = float(np.median(np.diff(t)))
+    h = max(1, int(round(shocks.HALF_WINDOW_S / dt)))
+    dv = np.stack([np.asarray(imu["dvel_y_mps"], float), np.asarray(imu["dvel_z_mps"], float)], -1)
+    u = shocks.transient_velocity(dv, h)
+    r = np.hypot(u[:, 0], u[:, 1])
+    sig_ds = _imu_noise(logs, dt, h)
+    sig_bg = _running_median(r, max(1, int(round(BACKGROUND_S / dt)))) / _RAYLEIGH_MEDIAN
+    thr = shocks.DETECT_SIGMA * np.maximum(sig_ds, sig_bg)
+    above = np.flatnonzero(r > thr)
+    if above.size == 0:
+        return {**empty, "noise_sigma_mps": sig_ds}
+    gap = max(1, int(round(MERGE_S / dt)))
+    cuts = np.flatnonzero(np.diff(above) > gap) + 1
+    peaks = np.array([g[np.argmax(r[g])] for g in np.split(above, cuts)], dtype=np.int64)
+    odo = get(logs, "odometer")
+    if odo is not None and len(odo["time_s"]) >= 2:
+        d = np.interp(t[peaks], np.asarray(odo["time_s"], float), np.asarray(odo["odo_distance_m"], float))
+    else:
+        d = np.full(len(peaks), np.nan)
+    return {"time_s": t[peaks], "r_mps": r[peaks], "threshold_mps": thr[peaks], "snr": r[peaks] / thr[peaks],
+            "distance_m": d, "noise_sigma_mps": sig_ds}
+
+
+def cup_spacing(distance_m: np.ndarray) -> float:
+    """Mode of the distance between consecutive shocks inside SPACING_RANGE_M (histogram of 1 cm bins,
+    the mode refined by the median of the differences within PAIR_TOL of it); NaN if none."""
+    dd = np.diff(np.asarray(distance_m, float))
+    dd = dd[(dd > SPACING_RANGE_M[0]) & (dd < SPACING_RANGE_M[1])]
+    if dd.size < 2:
+        return float("nan")
+    edges = np.arange(SPACING_RANGE_M[0], SPACING_RANGE_M[1] + 0.01, 0.01)
+    cnt, _ = np.histogram(dd, edges)
+    cnt = np.convolve(cnt, np.ones(3), mode="same")         # 3 cm smoothing: the pair's timing jitter
+    mode = 0.5 * (edges[np.argmax(cnt)] + edges[np.argmax(cnt) + 1])
+    near = dd[np.abs(dd - mode) <= PAIR_TOL * mode]
+    return float(np.median(near)) if near.size else float(mode)
+
+
+def _pair_time(tr: dict, spacing: float) -> float:
+    """Median time between consecutive shocks whose distance difference is the cup spacing."""
+    dd, dtt = np.diff(tr["distance_m"]), np.diff(tr["time_s"])
+    ok = np.abs(dd - spacing) <= PAIR_TOL * spacing
+    return float(np.median(dtt[ok])) if ok.any() else float("nan")
+
+
+def _group(tr: dict, spacing: float) -> list:
+    """Lists of shock indices, one per weld (module docstring: pairing). Candidate partners of shock i:
+    later shocks within spacing (1 + PAIR_TOL) in distance and 2 pair times in time; a partner is a
+    pair at the cup spacing (distance within PAIR_TOL) or, where the odometer stalls (distance
+    difference below spacing (1 - PAIR_TOL)), at a time lag of 0.5 .. 2 pair times. Pairs are taken
+    in order of their summed SNR; shocks left over inside a pair's extent (ringing) join it."""
+    t, d, snr = tr["time_s"], tr["distance_m"], tr["snr"]
+    n = len(t)
+    tp = _pair_time(tr, spacing) if math.isfinite(spacing) else float("nan")
+    cand = []
+    if math.isfinite(tp):
+        for i in range(n):
+            j = i + 1
+            while j < n and t[j] - t[i] <= 2.0 * tp and d[j] - d[i] <= spacing * (1 + PAIR_TOL):
+                dd, dtt = d[j] - d[i], t[j] - t[i]
+                at_spacing = abs(dd - spacing) <= PAIR_TOL * spacing
+                stalled = dd < spacing * (1 - PAIR_TOL) and 0.5 * tp <= dtt
+                if at_spacing or stalled:
+                    cand.append((-(snr[i] + snr[j]), i, j))
+                j += 1
+    owner = -np.ones(n, np.int64)
+    groups = []
+    for _s, i, j in sorted(cand):
+        if owner[i] < 0 and owner[j] < 0:
+            owner[i] = owner[j] = len(groups)
+            groups.append([i, j])
+    for k in range(n):          # ringing inside a pair's span joins the pair
+        if owner[k] < 0 and groups:
+            g = np.flatnonzero(owner >= 0)
+            near = g[(np.abs(t[g] - t[k]) <= 0.5 * tp) & (np.abs(d[g] - d[k]) <= PAIR_TOL * spacing)]
+            if near.size:
+                owner[k] = owner[near[0]]
+                groups[owner[k]].append(k)
+                continue
+        if owner[k] < 0:
+            owner[k] = len(groups)
+            groups.append([k])
+    return sorted(groups, key=lambda g: t[g[0]])          # g[:2] the pair (g[:1] a single), then extras
+
+
+def detect_welds(logs, *, cup_spacing_m: float | None = None) -> dict:
+    """The weld tally from the logs (IMU + odometer), usable before the filter runs.
+
+    Returns a dict of numpy arrays (``WELD_COLUMNS``): weld_id, time_s (mean of its shocks' times:
+    the pig centre on the weld), distance_m (odometer distance there), confidence (0..1), n_shocks
+    (2: both cups seen, 1: one), t_first_s / t_last_s, pair_spacing_m (distance between the two
+    shocks, NaN for one), peak_transient_mps (largest r), snr (largest r / its threshold). Plus the
+    scalar entries ``cup_spacing_m`` (learned or given) and ``noise_sigma_mps`` (datasheet noise of u)
+    under the key ``info``. ``cup_spacing_m``: the pig's cup spacing if known (else learned)."""
+    tr = shock_train(logs)
+    spacing = float(cup_spacing_m) if cup_spacing_m else cup_spacing(tr["distance_m"])
+    info = {"cup_spacing_m": spacing, "cup_spacing_source": "option" if cup_spacing_m else "learned",
+            "noise_sigma_mps": tr["noise_sigma_mps"], "n_shocks": int(len(tr["time_s"]))}
+    if len(tr["time_s"]) == 0:
+        out = {k: np.zeros(0) for k in WELD_COLUMNS}
+        out["weld_id"] = np.zeros(0, np.int64)
+        out["n_shocks"] = np.zeros(0, np.int64)
+        return {**out, "info": info}
+    groups = _group(tr, spacing)
+    c_shock = 1.0 - np.exp(-0.5 * tr["snr"] ** 2)
+    rows = []
+    for g in groups:
+        core = g[:2]
+        tt, dd = tr["time_s"][core], tr["distance_m"][core]
+        conf = 1.0 - float(np.prod(1.0 - c_shock[core]))
+        if len(core) == 1:
+            conf *= 0.5
+        snr = float(tr["snr"][g].max())
+        rows.append((float(tt.mean()), float(dd.mean()), conf, len(core), float(tt.min()), float(tt.max()),
+                     float(dd[-1] - dd[0]) if len(core) == 2 else float("nan"),
+                     float(tr["r_mps"][g].max()), snr, len(g) - len(core),
+                     float(len(core) == 2 or snr >= SINGLE_SNR)))
+    a = np.array(rows, float)
+    out = {"weld_id": np.arange(len(rows), dtype=np.int64)}
+    for j, k in enumerate(WELD_COLUMNS[1:]):
+        out[k] = a[:, j]
+    out["n_shocks"] = out["n_shocks"].astype(np.int64)
+    out["n_extra"] = out["n_extra"].astype(np.int64)
+    out["in_tally"] = out["in_tally"].astype(bool)
+    info["n_welds"] = len(rows)
+    info["n_paired"] = int(np.sum(out["n_shocks"] == 2))
+    return {**out, "info": info}
