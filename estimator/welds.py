@@ -25,7 +25,10 @@ form one weld when their distance difference is within ``PAIR_TOL`` x spacing of
 are closer than spacing (1 + PAIR_TOL) in distance *and* less than ``PAIR_TIME_FACTOR`` x the run's
 median pair time apart (a slipping wheel: the distance stalls but the time lag stays short).
 A weld's position is the mean of its shocks' (front cup at +a, rear at -a from the pig centre: the
-mean is where the pig centre was on the weld); a single shock is a weld seen by one cup only.
+mean is where the pig centre was on the weld); a single shock is a weld seen by one cup only. It
+enters the tally (``in_tally``) above ``SINGLE_SNR`` x its threshold and only where the path curvature
+does not step there (``curvature_step``: a cup meeting an elbow's curvature kicks the body too; at
+bends-v1's 1.5 D vertical elbows these were the tally's only false welds).
 
 Confidence: 1 - exp(-(r_peak / threshold)^2 / 2) per shock (how far it stands above the Rayleigh
 background at the threshold level), combined as 1 - prod(1 - c_i) over the weld's shocks, and
@@ -43,8 +46,8 @@ import numpy as np
 from . import shocks
 from .observations._util import get
 
-__all__ = ["BACKGROUND_S", "MERGE_S", "SPACING_RANGE_M", "PAIR_TOL", "SINGLE_SNR", "shock_train",
-           "cup_spacing", "detect_welds", "WELD_COLUMNS"]
+__all__ = ["BACKGROUND_S", "MERGE_S", "SPACING_RANGE_M", "PAIR_TOL", "SINGLE_SNR", "BEND_STEP_1PM", "shock_train",
+           "cup_spacing", "curvature_step", "detect_welds", "WELD_COLUMNS"]
 
 BACKGROUND_S = 2.0          # half window of the running background median: several shocks' lengths,
                             # shorter than the speed / vibration changes along a line
@@ -54,10 +57,16 @@ SPACING_RANGE_M = (0.1, 3.0)  # cup spacings of pigs for 0.1-1.5 m pipe; shorter
 PAIR_TOL = 0.25             # tolerance of a pair's distance difference, fraction of the cup spacing
 SINGLE_SNR = 2.0            # an unpaired shock enters the tally above 2 x the threshold (10 sigma: a
                             # Rayleigh background exceedance has probability exp(-50) per sample)
+BEND_STEP_1PM = 0.1         # ... and only off a step of the path curvature larger than this (a cup meeting
+                            # an elbow's curvature kicks the body too: elbows of <= 5 D in >= 0.1 m pipe
+                            # step the curvature by >= 1 / (2.5 D) >= 0.4 1/m; a 3-sigma weld dogleg of
+                            # 0.5 deg sigma turns the body by <= 2.1 deg over a 0.5 m cup spacing: 0.07 1/m)
+STEP_WINDOW_S = (0.05, 0.3)  # the curvature step: mean turn rate over [t + 0.05, t + 0.3] s minus that over
+                            # [t - 0.3, t - 0.05] s (outside the 0.1 s kick), over the odometer speed
 _RAYLEIGH_MEDIAN = math.sqrt(2.0 * math.log(2.0))
 
 WELD_COLUMNS = ("weld_id", "time_s", "distance_m", "confidence", "n_shocks", "t_first_s", "t_last_s",
-                "pair_spacing_m", "peak_transient_mps", "snr", "n_extra", "in_tally")
+                "pair_spacing_m", "peak_transient_mps", "snr", "n_extra", "curvature_step_1pm", "in_tally")
 
 
 def _running_median(x: np.ndarray, half: int) -> np.ndarray:
@@ -116,6 +125,32 @@ def shock_train(logs) -> dict:
         d = np.full(len(peaks), np.nan)
     return {"time_s": t[peaks], "r_mps": r[peaks], "threshold_mps": thr[peaks], "snr": r[peaks] / thr[peaks],
             "distance_m": d, "noise_sigma_mps": sig_ds}
+
+
+def curvature_step(logs, times_s: np.ndarray) -> np.ndarray:
+    """|change of the body's lateral turn rate (gyro y, z)| across each time (``STEP_WINDOW_S``) divided by
+    the odometer speed there: the step of the path curvature [1/m] (NaN without an odometer)."""
+    imu = get(logs, "imu")
+    t = np.asarray(imu["time_s"], float)
+    times_s = np.asarray(times_s, float)
+    if times_s.size == 0 or len(t) < 10:
+        return np.full(times_s.shape, np.nan)
+    dt = float(np.median(np.diff(t)))
+    cw = [np.concatenate([[0.0], np.cumsum(np.asarray(imu[f"dtheta_{a}_rad"], float))]) for a in "yz"]
+    a, b = STEP_WINDOW_S
+
+    def mean_rate(c, t0, t1):        # mean rate over [t0, t1] from the cumulative angle
+        k0 = np.clip(np.searchsorted(t, t0), 0, len(t))
+        k1 = np.clip(np.searchsorted(t, t1), 0, len(t))
+        return (c[k1] - c[k0]) / np.maximum((k1 - k0) * dt, dt)
+
+    step = np.hypot(*(mean_rate(c, times_s + a, times_s + b) - mean_rate(c, times_s - b, times_s - a) for c in cw))
+    odo = get(logs, "odometer")
+    if odo is None or len(odo["time_s"]) < 2:
+        return np.full(times_s.shape, np.nan)
+    to, do = np.asarray(odo["time_s"], float), np.asarray(odo["odo_distance_m"], float)
+    v = (np.interp(times_s + b, to, do) - np.interp(times_s - b, to, do)) / (2 * b)
+    return step / np.maximum(np.abs(v), 0.05)      # 5 cm/s floor: a stalled wheel is not an infinite curvature
 
 
 def cup_spacing(distance_m: np.ndarray) -> float:
@@ -213,6 +248,9 @@ def detect_welds(logs, *, cup_spacing_m: float | None = None) -> dict:
                      float(tr["r_mps"][g].max()), snr, len(g) - len(core),
                      float(len(core) == 2 or snr >= SINGLE_SNR)))
     a = np.array(rows, float)
+    kstep = curvature_step(logs, a[:, 0])
+    single = a[:, 3] == 1
+    a = np.column_stack([a[:, :-1], kstep, np.where(single, (a[:, 8] >= SINGLE_SNR) & ~(kstep > BEND_STEP_1PM), 1.0)])
     out = {"weld_id": np.arange(len(rows), dtype=np.int64)}
     for j, k in enumerate(WELD_COLUMNS[1:]):
         out[k] = a[:, j]
