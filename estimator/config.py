@@ -247,6 +247,14 @@ class EstimatorConfig:
     odo_max_reject_s: float = 3.0        # longer continuous rejection = the filter, not the wheel, is off:
     odo_readmit_inflation: float = 100.0 # then accept it again with its variance inflated this much
     estimate_odo_scale: bool = False     # 16th state: odometer scale error
+    # joint lengths (issue 16, estimator/observations/joint_length.py): the odometer rescaled per pipe joint
+    # (between consecutive detected girth welds) to the joint's reference: the pipe tally's lengths
+    # (pipe_tally_m, in line order; pipe_tally_sigma_m their 1-sigma, default estimator.joints.TALLY_SIGMA_M),
+    # else the nominal joint length joint_length_m (pipeline spec), else the run's learned nominal
+    use_joint_length: bool = False
+    joint_length_m: float | None = None
+    pipe_tally_m: tuple | None = None
+    pipe_tally_sigma_m: tuple | None = None
     # IMU -> odometer wheel contact point, body axes [m]: the wheel measures v_b + omega x r (a wheel
     # on the top wall reads pitch-rate x pipe radius extra in vertical bends). None: the log's
     # meta.json "odometer_lever_arm_m" if present, else zero.
@@ -317,6 +325,18 @@ class EstimatorConfig:
             object.__setattr__(self, "odo_lever_arm_m", la)
         if not (self.pendulum_accel_window_s >= 0 and math.isfinite(self.pendulum_accel_window_s)):
             raise ValueError("EstimatorConfig.pendulum_accel_window_s must be >= 0 [s]")
+        if self.joint_length_m is not None and not (math.isfinite(self.joint_length_m) and self.joint_length_m > 0):
+            raise ValueError("EstimatorConfig.joint_length_m must be a positive length [m] or None")
+        for name in ("pipe_tally_m", "pipe_tally_sigma_m"):
+            v = getattr(self, name)
+            if v is not None:
+                v = tuple(float(x) for x in v)
+                if not v or not all(math.isfinite(x) and x > 0 for x in v):
+                    raise ValueError(f"EstimatorConfig.{name} must be positive lengths [m] or None")
+                object.__setattr__(self, name, v)
+        if (self.pipe_tally_sigma_m is not None
+                and (self.pipe_tally_m is None or len(self.pipe_tally_sigma_m) != len(self.pipe_tally_m))):
+            raise ValueError("EstimatorConfig.pipe_tally_sigma_m needs one sigma per pipe_tally_m joint")
         if not self.smoother_node_interval_s > 0:
             raise ValueError("EstimatorConfig.smoother_node_interval_s must be > 0")
 

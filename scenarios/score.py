@@ -335,7 +335,8 @@ def score_weld_detection(true_welds: dict, found: dict, truth: dict, *, tol_m: f
 def score_joint_slips(true_slips: dict | None, found: dict | None, *, min_m: float = SLIP_MIN_M) -> dict:
     """Slips found from the joint lengths (``slips.parquet``: t_start_s, t_end_s, distance_lost_m) against the
     odometer's slip labels (labels/odometer_slips.parquet: injected and the twin's own, wheel distance lost
-    ``slip_distance_m``). Truth: labelled slips losing more than ``min_m``. Reported: slips losing more than
+    ``slip_distance_m``; a label nested in another's interval, the twin's lift-off inside its slip, is
+    dropped: the same distance). Truth: labelled slips losing more than ``min_m``. Reported: slips losing more than
     ``min_m``. slip_joint_recall = labelled slips whose interval overlaps a reported one / labelled;
     slip_joint_precision = reported slips whose interval overlaps labelled slips losing together more than
     min_m / 2 / reported; slip_lost_error_rms_m: reported minus labelled distance lost over the overlapping
@@ -345,6 +346,10 @@ def score_joint_slips(true_slips: dict | None, found: dict | None, *, min_m: flo
     a = np.asarray(true_slips.get("t_start_s", []), float)
     b = np.asarray(true_slips.get("t_end_s", []), float)
     lost = np.asarray(true_slips.get("slip_distance_m", []), float)
+    # a label inside another label's interval (the twin's lift-off within its slip) is the same lost distance
+    inner = ((a[:, None] >= a[None, :]) & (b[:, None] <= b[None, :]) & ~np.eye(a.size, dtype=bool)
+             & ((a[:, None] > a[None, :]) | (b[:, None] < b[None, :]) | (np.arange(a.size)[:, None] > np.arange(a.size)[None, :])))
+    a, b, lost = a[~inner.any(axis=1)], b[~inner.any(axis=1)], lost[~inner.any(axis=1)]
     fa, fb = np.asarray(found.get("t_start_s", []), float), np.asarray(found.get("t_end_s", []), float)
     fl = np.asarray(found.get("distance_lost_m", []), float)
     keep = fl > min_m

@@ -3,6 +3,8 @@
 Built in (registry order = processing order = slot order):
 
     zupt      zero velocity while standing still (replaces odometer and NHC then)
+    joint_length  odometer rescaled per pipe joint to its reference length (replaces the odometer
+              between the first and the last detected weld; off by default)
     odometer  odometer speed along body x (robust gate, re-admission)
     nhc       zero lateral / vertical body velocity
     pendulum  B1 / B2 pendulum angles from the specific force
@@ -20,13 +22,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import marker, nhc, odometer, pendulum, zupt
+from . import joint_length, marker, nhc, odometer, pendulum, zupt
 from .base import Observation, PrepareContext, reverse_data
 
 __all__ = ["Observation", "PrepareContext", "Layout", "BUILTIN", "registry", "register", "layout",
            "reverse_data", "prepare_all", "params_all"]
 
-BUILTIN = (zupt.OBSERVATION, odometer.OBSERVATION, nhc.OBSERVATION, pendulum.OBSERVATION, marker.OBSERVATION)
+BUILTIN = (zupt.OBSERVATION, joint_length.OBSERVATION, odometer.OBSERVATION, nhc.OBSERVATION, pendulum.OBSERVATION, marker.OBSERVATION)
 _REGISTRY = list(BUILTIN)
 
 
