@@ -21,9 +21,11 @@ Odometer scale: median over the joints of measured / reference - 1 (0 by constru
 nominal). Slips: a joint whose deficit reference x (1 + scale) - measured exceeds ``SLIP_SIGMA`` of
 its sigma (over-reads the other way: negative distance lost), unless the next joint is off by the
 opposite amount (their sum within SLIP_SIGMA: the weld between them is misplaced). Confidence 1 - exp(-(deficit/sigma)^2/2).
-Per joint, ``odometer_factor`` is what the odometer distance must be multiplied by so that the joint
-measures its reference (the joint_length observation uses it: estimator/observations/joint_length.py):
-reference x (1 + scale) / measured for a slip joint, 1 / (1 + scale) otherwise.
+Per joint, ``odometer_factor`` is the joint's mean correction, reference x (1 + scale) / measured for a
+slip joint, 1 / (1 + scale) otherwise; ``corrected_speed`` (what the joint_length observation uses,
+estimator/observations/joint_length.py) puts a slip joint's deficit where the wheel read slower than
+the joint's mean speed (reference / joint time), in proportion to how much slower: a wheel stalled
+over part of a joint gets its lost distance back there, a joint slipping throughout is rescaled.
 """
 from __future__ import annotations
 
@@ -36,7 +38,7 @@ import numpy as np
 from navcore.errors import InputError
 
 __all__ = ["JOINT_SIGMA_M", "TALLY_SIGMA_M", "SLIP_SIGMA", "read_pipe_tally", "joint_table", "slips_table",
-           "SLIP_COLUMNS", "JOINT_COLUMNS"]
+           "corrected_speed", "SLIP_COLUMNS", "JOINT_COLUMNS"]
 
 JOINT_SIGMA_M = 0.0125      # nominal joint length: +- 25 mm construction tolerance taken as 2 sigma (pipe
                             # cut to the specified length: end bevel re-cut and the 1.6 +- 0.8 mm root
@@ -187,6 +189,32 @@ def joint_table(welds: dict, *, tally: dict | None = None, nominal_m: float | No
             "distance_start_m": d[i0], "distance_end_m": d[i1], "measured_m": lm, "n_joints": n_j,
             "reference_m": ref, "sigma_m": sig, "deficit_m": deficit, "odometer_factor": factor,
             "slip": slip, "info": info}
+
+
+def corrected_speed(jt: dict, t_ep: np.ndarray, v: np.ndarray) -> tuple:
+    """(odometer speed over the interval ending at each epoch with each slip joint's deficit put back,
+    inside a joint) -- see the module docstring; v: the odometer speed per epoch (interval ending there)."""
+    t_ep, v = np.asarray(t_ep, float), np.asarray(v, float)
+    scale = float(jt.get("info", {}).get("odometer_scale_error", 0.0))
+    out = v / (1.0 + scale)
+    inside = np.zeros(len(t_ep), bool)
+    dt = np.r_[0.0, np.diff(t_ep)]
+    a_all, b_all = np.asarray(jt["t_start_s"], float), np.asarray(jt["t_end_s"], float)
+    lo, hi = np.searchsorted(t_ep, a_all, side="right"), np.searchsorted(t_ep, b_all, side="right")
+    for j in range(len(a_all)):
+        sl = slice(lo[j], hi[j])                 # epochs whose interval ends in (t_start, t_end]
+        inside[sl] = True
+        if not jt["slip"][j] or hi[j] <= lo[j]:
+            continue
+        target = jt["reference_m"][j] * (1.0 + scale)          # in odometer units
+        D = target - float(np.sum(v[sl] * dt[sl]))
+        u = target / max(b_all[j] - a_all[j], 1e-9)
+        w = np.maximum(0.0, np.sign(D) * (u - v[sl]))
+        wsum = float(np.sum(w * dt[sl]))
+        if wsum <= 0:
+            w, wsum = np.ones(hi[j] - lo[j]), float(np.sum(dt[sl]))
+        out[sl] = (v[sl] + D * w / wsum) / (1.0 + scale)
+    return out, inside
 
 
 def slips_table(joints: dict) -> dict:

@@ -4,11 +4,10 @@ reference length (pipe tally, given nominal or the run's learned nominal; ``esti
 A girth weld is a fixed point of the line; the odometer distance between consecutive welds against the
 joint's reference gives the odometer scale and, joint by joint, the distance the wheel lost in a slip
 (or gained in an over-read). The row is the odometer's (``v_x^b + (omega x r)_x - v_odo' / (1 + k)``,
-same variance, asymmetric gate and re-admission: ``estimator.observations.odometer``) with
-``v_odo' = v_odo x f_joint``: f = reference x (1 + scale) / measured in a slip joint, 1 / (1 + scale)
-in the others (the odometer scale from the joints, 0 with a learned nominal). Inside a slip joint the
-wheel's stalled stretch still reads slow (the gate rejects it as it does the odometer's), and the rest
-of the joint reads the distance back in: the position at the joint's end is the weld's. Where it has
+same variance, asymmetric gate and re-admission: ``estimator.observations.odometer``) with the
+odometer speed of ``estimator.joints.corrected_speed``: divided by 1 + scale (the odometer scale from
+the joints, 0 with a learned nominal) and, in a slip joint, the joint's deficit put back where the
+wheel read slower than the joint's mean speed: the distance across every joint is its reference. Where it has
 rows (every moving epoch between the first and the last tally weld) it replaces the odometer
 (``suppresses``); standing still, before the first and after the last weld it has none and the
 odometer applies. Without welds it has no rows at all (the run is then the odometer's).
@@ -24,7 +23,7 @@ from . import odometer
 from ._util import get, odometer_speed
 from .base import Observation
 
-__all__ = ["OBSERVATION", "joint_analysis", "epoch_factor"]
+__all__ = ["OBSERVATION", "joint_analysis"]
 
 
 def joint_analysis(logs, cfg) -> tuple:
@@ -48,30 +47,17 @@ def joint_analysis(logs, cfg) -> tuple:
     return w, j
 
 
-def epoch_factor(jt: dict, t_ep: np.ndarray) -> tuple:
-    """(odometer factor per epoch, inside a joint) from the joint table: the factor of the joint whose
-    (t_start, t_end] holds the epoch (an interval speed ends at the epoch)."""
-    f = np.ones(len(t_ep))
-    inside = np.zeros(len(t_ep), bool)
-    a, b = np.asarray(jt["t_start_s"], float), np.asarray(jt["t_end_s"], float)
-    if a.size == 0:
-        return f, inside
-    j = np.searchsorted(a, t_ep, side="left") - 1          # last joint starting before the epoch
-    ok = (j >= 0) & (t_ep <= b[np.clip(j, 0, None)])
-    f[ok] = np.asarray(jt["odometer_factor"], float)[j[ok]]
-    inside[ok] = True
-    return f, inside
-
-
 def prepare(logs, ctx):
     v, ok = odometer_speed(ctx)
     if get(logs, "odometer") is None or not ok.any():
         return np.zeros(ctx.n_ep), np.zeros(ctx.n_ep, bool)
     _w, jt = joint_analysis(logs, ctx.cfg)
-    f, inside = epoch_factor(jt, ctx.t_ep)
+    from ..joints import corrected_speed
+
+    vc, inside = corrected_speed(jt, ctx.t_ep, v)
     # moving epochs only: standing still the odometer (and the ZUPT that replaces it) stay as they are
     moving = np.abs(v) > ctx.cfg.zupt_odo_mps
-    return np.ascontiguousarray(v * f), ok & inside & moving
+    return np.ascontiguousarray(vc), ok & inside & moving
 
 
 OBSERVATION = Observation(
