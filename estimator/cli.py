@@ -2,7 +2,9 @@
 
 LOGS is a log folder (or run folder with logs/), a raw ADC log folder, or a KF-GINS text IMU
 file. Writes DIR/solution.parquet, DIR/bends.parquet, DIR/curvature.csv, DIR/centreline.geojson,
-DIR/centreline.kml, DIR/centreline.csv and DIR/estimate.json (what was read, initialised, warned).
+DIR/centreline.kml, DIR/centreline.csv, DIR/welds.parquet and DIR/slips.parquet (girth welds and the
+slips from the joint lengths; ``--no-welds`` / ``--no-slips``) and DIR/estimate.json (what was read,
+initialised, warned).
 Heavy imports (numba kernels, the filter) happen only inside ``run``.
 
 Exit codes: 0 done (estimator health ``ok``, or ``suspect`` with one warning line on stderr);
@@ -35,6 +37,23 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--rate-hz", type=float, default=100.0, help="output rate of a --no-aiding solution [Hz]")
     p.add_argument("--spacing-m", type=float, default=0.5, help="station spacing of the GIS exports [m]")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (also off when stderr is not a terminal)")
+    add_pipeline_arguments(p)
+
+
+def add_pipeline_arguments(p: argparse.ArgumentParser) -> None:
+    """Girth welds, joint lengths and slips (issue 16; docs/estimator-io.md)."""
+    g = p.add_argument_group("girth welds, joint lengths and slips")
+    g.add_argument("--no-welds", action="store_true",
+                   help="no weld tally (welds.parquet), hence no joint lengths and no slips.parquet")
+    g.add_argument("--no-slips", action="store_true", help="no slips.parquet (slips found from the joint lengths)")
+    g.add_argument("--joint-length", action="store_true",
+                   help="joint-length observation in the aided filter: the odometer rescaled per joint to "
+                        "its reference length (off by default)")
+    g.add_argument("--joint-length-m", type=float, default=None, metavar="L",
+                   help="nominal joint length from the pipeline spec [m] (default: learned from the run)")
+    g.add_argument("--pipe-tally", metavar="FILE", default=None,
+                   help="pipe tally CSV: joint lengths in line order (length_m[, sigma_m]); overrides "
+                        "--joint-length-m")
 
 
 class _FilterProgress:
@@ -86,6 +105,46 @@ def _check_finite(table: dict, what: str) -> None:
                              "check the IMU units/axes and the initial state", field=k)
 
 
+def _pipeline_options(args) -> dict:
+    """EstimatorConfig fields of the weld / joint-length options (checked: exit 2 on bad input)."""
+    L = getattr(args, "joint_length_m", None)
+    if L is not None and not (math.isfinite(L) and L > 0):
+        raise InputError(f"must be a positive length in metres, got {L}", field="--joint-length-m")
+    if getattr(args, "no_welds", False) and getattr(args, "joint_length", False):
+        raise InputError("needs the weld tally: drop --no-welds", field="--joint-length")
+    kw = {"use_joint_length": bool(getattr(args, "joint_length", False)), "joint_length_m": L}
+    if getattr(args, "pipe_tally", None):
+        from .joints import read_pipe_tally
+
+        tally = read_pipe_tally(args.pipe_tally)
+        kw.update(pipe_tally_m=tuple(tally["length_m"]), pipe_tally_sigma_m=tuple(tally["sigma_m"]))
+    return kw
+
+
+def _write_pipeline_features(args, logs, opts: dict, out, info: dict) -> None:
+    """welds.parquet and slips.parquet (estimator.welds / estimator.joints) and their estimate.json entries."""
+    if getattr(args, "no_welds", False):
+        return
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from .export import write_slips, write_weld_tally
+    from .joints import slips_table
+    from .observations.joint_length import joint_analysis
+
+    cfg = SimpleNamespace(pipe_tally_m=opts.get("pipe_tally_m"), pipe_tally_sigma_m=opts.get("pipe_tally_sigma_m"),
+                          joint_length_m=opts.get("joint_length_m"))
+    welds, joints = joint_analysis(logs, cfg)
+    info["outputs"]["welds"] = str(write_weld_tally(out, welds))
+    info["welds"] = {**welds["info"], "in_tally": int(np.sum(welds["in_tally"]))}
+    info["joints"] = joints["info"]
+    if not getattr(args, "no_slips", False):
+        sl = slips_table(joints)
+        info["outputs"]["slips"] = str(write_slips(out, sl))
+        info["joints"]["slips_reported"] = int(len(sl["slip_id"]))
+
+
 def run(args) -> int:
     import io
 
@@ -109,6 +168,7 @@ def run(args) -> int:
 
     out = check_out_dir(args.out)
     noise = _noise(args.noise)
+    pipe_opts = _pipeline_options(args)
     logs = load_logs(args.logs, calibration=args.calibration,
                      max_gap_s=DEFAULT_MAX_GAP_S if args.max_gap_s is None else args.max_gap_s,
                      static_s=args.static_s)
@@ -147,7 +207,7 @@ def run(args) -> int:
             from .runner import estimate
         except ImportError as e:
             raise InputError(f"aided estimation is not available ({e}); use --no-aiding", field="--filter") from None
-        kw = {"filter": args.filter, "smooth": bool(args.smooth)}
+        kw = {"filter": args.filter, "smooth": bool(args.smooth), **pipe_opts}
         if noise is not None:
             kw["noise"] = noise
             kw["auto_noise"] = False
@@ -184,6 +244,7 @@ def run(args) -> int:
     meta = {"source": str(logs.source), "format": logs.format, "mode": info["mode"]}
     paths = write_solution(out, table, bends=bends, metadata=meta, spacing_m=args.spacing_m)
     info["outputs"] = {k: str(v) for k, v in paths.items()}
+    _write_pipeline_features(args, logs, pipe_opts, out, info)
     info["bends_found"] = int(len(bends["bend_id"]))
     info["length_m"] = float(table["arclength_m"][-1] - table["arclength_m"][0])
     info["runtime_s"] = time.perf_counter() - t_start

@@ -24,7 +24,7 @@ import numpy as np
 
 from navcore import schema
 
-__all__ = ["write_solution", "write_bends", "decimate_indices", "write_geojson", "write_kml", "write_csv"]
+__all__ = ["write_solution", "write_bends", "write_weld_tally", "write_slips", "decimate_indices", "write_geojson", "write_kml", "write_csv"]
 
 
 def decimate_indices(arclength_m, spacing_m: float) -> np.ndarray:
@@ -139,6 +139,19 @@ def write_csv(path, table, spacing_m: float = 0.5) -> Path:
 
 def write_bends(out_dir, bends: dict, metadata: dict | None = None) -> Path:
     return schema.write_table(Path(out_dir) / "bends.parquet", "bends", bends, metadata=metadata)
+
+
+def write_weld_tally(out_dir, welds: dict, metadata: dict | None = None) -> Path:
+    """welds.parquet: the detected welds in the tally (``estimator.welds.detect_welds``, ``in_tally``)."""
+    keep = np.asarray(welds["in_tally"], bool)
+    cols = ("time_s", "distance_m", "confidence", "weld_id", "n_shocks", "pair_spacing_m", "snr", "curvature_step_1pm")
+    return schema.write_table(Path(out_dir) / "welds.parquet", "weld_tally",
+                              {c: np.asarray(welds[c])[keep] for c in cols}, metadata=metadata)
+
+
+def write_slips(out_dir, slips: dict, metadata: dict | None = None) -> Path:
+    """slips.parquet: the slips of ``estimator.joints.slips_table``."""
+    return schema.write_table(Path(out_dir) / "slips.parquet", "joint_slips", slips, metadata=metadata)
 
 
 def write_solution(out_dir, table: dict, *, bends: dict | None = None, metadata: dict | None = None,

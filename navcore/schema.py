@@ -248,6 +248,32 @@ WELD_CROSSINGS = _register(Table(
     "Weld-crossing labels: one row per weld and cup (issue 15).",
 ))
 
+WELD_TALLY = _register(Table(
+    "weld_tally",
+    (TIME, _f("distance_m", "m", "odometer distance when the pig centre was on the weld"),
+     _f("confidence", "1", "0..1: how far the weld's shocks stand above the background (estimator.welds)")),
+    "Girth welds detected from the logs (pigtwin estimate welds.parquet, issue 16).",
+    optional=(_i("weld_id", "1", "detected weld number"),
+              _i("n_shocks", "1", "2: both cups' kicks seen, 1: one"),
+              _f("pair_spacing_m", "m", "odometer distance between the two kicks (NaN for one)", finite=False),
+              _f("snr", "1", "largest kick over its detection threshold"),
+              _f("curvature_step_1pm", "1/m", "path-curvature step at the weld (an elbow's, not a weld's, "
+                 "when large)", finite=False)),
+))
+
+JOINT_SLIPS = _register(Table(
+    "joint_slips",
+    (_f("t_start_s", "s", "start: the weld opening the joint(s) where the odometer lost distance"),
+     _f("t_end_s", "s", "end: the weld closing it"),
+     _f("distance_lost_m", "m", "reference joint length minus odometer distance (negative: an over-read)"),
+     _f("confidence", "1", "1 - exp(-(lost / sigma)^2 / 2)")),
+    "Odometer slips found from the joint lengths (pigtwin estimate slips.parquet, issue 16).",
+    time_column="t_start_s",
+    optional=(_i("slip_id", "1", "slip number"), _f("distance_start_m", "m", "odometer distance at the start"),
+              _f("distance_end_m", "m", "odometer distance at the end"),
+              _f("sigma_m", "m", "1-sigma of distance_lost_m")),
+))
+
 
 # ----------------------------------------------------------------------------- atomic files
 @contextmanager

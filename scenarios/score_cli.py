@@ -4,8 +4,9 @@ Reads DIR/truth.parquet, DIR/labels/*.parquet, DIR/logs/markers.parquet (if any)
 solutions DIR/estimate/solution_{filter,smoother,unaided,uncorrected}.parquet (or the solution.parquet of
 ``pigtwin estimate --out DIR`` or ``--out DIR/estimate``, scored as ``smoother`` when its estimate.json
 says it smoothed, else ``filter``), the bends.parquet next to them and DIR/estimate/odometer_flags.parquet
-(times the filter rejected the odometer). score.json carries the estimate.json as its ``estimator``
-section.
+(times the filter rejected the odometer), and the weld tally / joint slips (welds.parquet, slips.parquet
+next to the solution: ``weld_tally``, ``joint_slips``). score.json carries the estimate.json as its
+``estimator`` section.
 """
 from __future__ import annotations
 
@@ -87,6 +88,7 @@ def score_dir(d: Path, base: Path | None = None) -> dict:
         ft = pq.read_table(flags).column("time_s").to_numpy()
         out["slips"] = sc.score_slips(read_table(labels / "slips.parquet", "slips"), ft,
                                       (truth["time_s"][0], truth["time_s"][-1]))
+    out.update(score_pipeline_features(labels, est_dir, truth))
     est = read_json_or_none(est_dir / "estimate.json")
     if est is None:
         est = read_json_or_none(d / "estimate.json")          # a folder written by `pigtwin estimate`
@@ -96,6 +98,24 @@ def score_dir(d: Path, base: Path | None = None) -> dict:
         if isinstance(h, dict):
             out["health"] = {"verdict": h.get("verdict"), "reasons": h.get("reasons", [])}
     write_json_atomic(d / "score.json", out)
+    return out
+
+
+def score_pipeline_features(labels: Path, est_dir: Path, truth: dict) -> dict:
+    """score.json's ``weld_tally`` (est_dir/welds.parquet against labels/welds.parquet) and ``joint_slips``
+    (est_dir/slips.parquet against labels/odometer_slips.parquet, else labels/slips.parquet); see
+    scenarios.score.score_weld_detection / score_joint_slips and docs/estimator-io.md."""
+    from navcore.schema import read_table
+    from scenarios import score as sc
+
+    out = {}
+    if (labels / "welds.parquet").exists() and (est_dir / "welds.parquet").exists():
+        out["weld_tally"] = sc.score_weld_detection(read_table(labels / "welds.parquet", "welds"),
+                                                    read_table(est_dir / "welds.parquet", "weld_tally"), truth)
+    lab = next((labels / n for n in ("odometer_slips.parquet", "slips.parquet") if (labels / n).exists()), None)
+    if lab is not None and (est_dir / "slips.parquet").exists():
+        out["joint_slips"] = sc.score_joint_slips(read_table(lab, "slips"),
+                                                  read_table(est_dir / "slips.parquet", "joint_slips"))
     return out
 
 
