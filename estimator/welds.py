@@ -51,6 +51,7 @@ __all__ = ["BACKGROUND_S", "MERGE_S", "SPACING_RANGE_M", "PAIR_TOL", "SINGLE_SNR
 
 BACKGROUND_S = 2.0          # half window of the running background median: several shocks' lengths,
                             # shorter than the speed / vibration changes along a line
+SPEED_WINDOW_S = 5.0        # half window of the pig's running-median speed (longer than the short slips)
 MERGE_S = 0.05              # samples above threshold closer than this are one shock (half the 0.1 s
                             # response; the rear cup follows >= 0.1 s later below 5 m/s at 0.5 m)
 SPACING_RANGE_M = (0.1, 3.0)  # cup spacings of pigs for 0.1-1.5 m pipe; shorter than any joint
@@ -120,11 +121,36 @@ def shock_train(logs) -> dict:
     peaks = np.array([g[np.argmax(r[g])] for g in np.split(above, cuts)], dtype=np.int64)
     odo = get(logs, "odometer")
     if odo is not None and len(odo["time_s"]) >= 2:
-        d = np.interp(t[peaks], np.asarray(odo["time_s"], float), np.asarray(odo["odo_distance_m"], float))
+        to, do = np.asarray(odo["time_s"], float), np.asarray(odo["odo_distance_m"], float)
+        d = np.interp(t[peaks], to, do)
+        v = _local_speed(to, do, t[peaks])
     else:
         d = np.full(len(peaks), np.nan)
+        v = np.full(len(peaks), np.nan)
     return {"time_s": t[peaks], "r_mps": r[peaks], "threshold_mps": thr[peaks], "snr": r[peaks] / thr[peaks],
-            "distance_m": d, "noise_sigma_mps": sig_ds}
+            "distance_m": d, "speed_mps": v, "noise_sigma_mps": sig_ds}
+
+
+def _local_speed(to: np.ndarray, do: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """The pig's speed at ``times``: running median of the odometer speed (10 Hz) over +- SPEED_WINDOW_S
+    (a slip shorter than the window, the wheel reading slow, does not pull it down)."""
+    from scipy.ndimage import median_filter
+
+    tg = np.arange(to[0], to[-1] + 0.1, 0.1)
+    dg = np.interp(tg, to, do)
+    vg = np.r_[0.0, np.diff(dg) / 0.1] if len(tg) > 1 else np.zeros(1)
+    vm = median_filter(vg, size=2 * int(round(SPEED_WINDOW_S / 0.1)) + 1, mode="nearest")
+    return np.interp(times, tg, vm)
+
+
+def _path_diff(tr: dict, i, j):
+    """Distance the pig travelled between shocks i and j: the odometer's, or, where the wheel fell behind
+    (a slip), time x the local speed (``_local_speed``)."""
+    dd = tr["distance_m"][j] - tr["distance_m"][i]
+    v = tr.get("speed_mps")
+    if v is None:
+        return dd
+    return np.fmax(dd, (tr["time_s"][j] - tr["time_s"][i]) * v[i])
 
 
 def curvature_step(logs, times_s: np.ndarray) -> np.ndarray:
@@ -153,10 +179,11 @@ def curvature_step(logs, times_s: np.ndarray) -> np.ndarray:
     return step / np.maximum(np.abs(v), 0.05)      # 5 cm/s floor: a stalled wheel is not an infinite curvature
 
 
-def cup_spacing(distance_m: np.ndarray) -> float:
+def cup_spacing(distance_m: np.ndarray, dd=None) -> float:
     """Mode of the distance between consecutive shocks inside SPACING_RANGE_M (histogram of 1 cm bins,
-    the mode refined by the median of the differences within PAIR_TOL of it); NaN if none."""
-    dd = np.diff(np.asarray(distance_m, float))
+    the mode refined by the median of the differences within PAIR_TOL of it); NaN if none. ``dd``: the
+    consecutive differences to use instead of those of distance_m (``_path_diff``)."""
+    dd = np.diff(np.asarray(distance_m, float)) if dd is None else np.asarray(dd, float)
     dd = dd[(dd > SPACING_RANGE_M[0]) & (dd < SPACING_RANGE_M[1])]
     if dd.size < 2:
         return float("nan")
@@ -170,7 +197,8 @@ def cup_spacing(distance_m: np.ndarray) -> float:
 
 def _pair_time(tr: dict, spacing: float) -> float:
     """Median time between consecutive shocks whose distance difference is the cup spacing."""
-    dd, dtt = np.diff(tr["distance_m"]), np.diff(tr["time_s"])
+    n = len(tr["time_s"])
+    dd, dtt = _path_diff(tr, np.arange(n - 1), np.arange(1, n)), np.diff(tr["time_s"])
     ok = np.abs(dd - spacing) <= PAIR_TOL * spacing
     return float(np.median(dtt[ok])) if ok.any() else float("nan")
 
@@ -188,8 +216,8 @@ def _group(tr: dict, spacing: float) -> list:
     if math.isfinite(tp):
         for i in range(n):
             j = i + 1
-            while j < n and t[j] - t[i] <= 2.0 * tp and d[j] - d[i] <= spacing * (1 + PAIR_TOL):
-                dd, dtt = d[j] - d[i], t[j] - t[i]
+            while j < n and t[j] - t[i] <= 2.0 * tp and _path_diff(tr, i, j) <= spacing * (1 + PAIR_TOL):
+                dd, dtt = _path_diff(tr, i, j), t[j] - t[i]
                 at_spacing = abs(dd - spacing) <= PAIR_TOL * spacing
                 stalled = dd < spacing * (1 - PAIR_TOL) and 0.5 * tp <= dtt
                 if at_spacing or stalled:
@@ -225,7 +253,9 @@ def detect_welds(logs, *, cup_spacing_m: float | None = None) -> dict:
     scalar entries ``cup_spacing_m`` (learned or given) and ``noise_sigma_mps`` (datasheet noise of u)
     under the key ``info``. ``cup_spacing_m``: the pig's cup spacing if known (else learned)."""
     tr = shock_train(logs)
-    spacing = float(cup_spacing_m) if cup_spacing_m else cup_spacing(tr["distance_m"])
+    n = len(tr["time_s"])
+    spacing = (float(cup_spacing_m) if cup_spacing_m
+               else cup_spacing(tr["distance_m"], _path_diff(tr, np.arange(n - 1), np.arange(1, n))))
     info = {"cup_spacing_m": spacing, "cup_spacing_source": "option" if cup_spacing_m else "learned",
             "noise_sigma_mps": tr["noise_sigma_mps"], "n_shocks": int(len(tr["time_s"]))}
     if len(tr["time_s"]) == 0:
