@@ -17,8 +17,8 @@ Joints: between consecutive tally welds (``estimator.welds``, ``in_tally``). A m
 ``MISSED_FRAC`` references is that many joints (a weld not detected); a joint shorter than
 ``EXTRA_FRAC`` of the reference *and* of the typical joint time is merged with the next one (a false
 weld; a slip shortens the distance, not the time).
-Odometer scale: median over the joints of measured / reference - 1 (0 by construction with a learned
-nominal). Slips: a joint whose deficit reference x (1 + scale) - measured exceeds ``SLIP_SIGMA`` of
+Odometer scale: median over the joints within ``SCALE_PRIOR`` of their reference of measured /
+reference - 1 (0 by construction with a learned nominal). Slips: a joint whose deficit reference x (1 + scale) - measured exceeds ``SLIP_SIGMA`` of
 its sigma (over-reads the other way: negative distance lost), unless the next joint is off by the
 opposite amount (their sum within SLIP_SIGMA: the weld between them is misplaced). Confidence 1 - exp(-(deficit/sigma)^2/2).
 Per joint, ``odometer_factor`` is the joint's mean correction, reference x (1 + scale) / measured for a
@@ -45,6 +45,8 @@ JOINT_SIGMA_M = 0.0125      # nominal joint length: +- 25 mm construction tolera
                             # opening of API 1104 at each girth weld)
 TALLY_SIGMA_M = 0.005       # a tally entry: a tape measurement of the joint, +- 10 mm as 2 sigma
 SLIP_SIGMA = 4.0            # a joint's deficit over 4 sigma is a slip (Gaussian false alarm 3e-5 per joint)
+SCALE_PRIOR = 0.03          # odometer scale errors beyond 3 % are not believed (3 x the filter's 1 % prior
+                            # odo_scale_sigma: a wheel radius worn or mis-set by 1.5 mm of 50 mm)
 MODE_REL_HALF = 0.01        # learned nominal: the most populated +- 1 % window of the measured lengths
 MISSED_FRAC = 1.5           # a measured joint over 1.5 references spans round(measured / reference) joints
 EXTRA_FRAC = 0.5            # shorter than half a reference in distance and in time: a false weld, merged
@@ -96,6 +98,8 @@ def _learned_nominal(lm: np.ndarray) -> float:
 def _weld_sigma(welds: dict) -> float:
     sp = np.asarray(welds.get("pair_spacing_m", []), float)
     sp = sp[np.isfinite(sp)]
+    if sp.size:         # pairs the odometer timed (not stalled in a slip): within 20 % of their median
+        sp = sp[np.abs(sp - np.median(sp)) <= 0.2 * np.median(sp)]
     if sp.size < MIN_JOINTS:
         return 0.01           # no pairs to learn from: 1 cm (the tally's measured weld location scatter)
     return max(0.5 * 1.4826 * float(np.median(np.abs(sp - np.median(sp)))), 1e-3)
@@ -157,7 +161,8 @@ def joint_table(welds: dict, *, tally: dict | None = None, nominal_m: float | No
     nominal = float(nominal_m) if nominal_m else (float(np.median(tally["length_m"])) if tally is not None
                                                    else _learned_nominal(lm_all))
     info = {"reference": src, "nominal_m": nominal, "weld_sigma_m": sw, "odometer_scale_error": 0.0}
-    seg = _segments(t, d, nominal) if math.isfinite(nominal) and len(lm_all) >= MIN_JOINTS else []
+    seg = (_segments(t, d, nominal) if math.isfinite(nominal) and (len(lm_all) >= MIN_JOINTS or nominal_m or tally is not None)
+           else [])
     if not seg:
         return {**{k: np.zeros(0) for k in JOINT_COLUMNS}, "info": {**info, "n_joints": 0}}
     i0, i1 = np.array(seg).T
@@ -171,11 +176,11 @@ def joint_table(welds: dict, *, tally: dict | None = None, nominal_m: float | No
     ok = np.isfinite(ref)
     scale = 0.0
     if tally is not None or nominal_m:
+        # the scale: median of measured / reference over the joints within SCALE_PRIOR of the reference
+        # (a slipping joint is not a scale: in a short run most joints may slip); 0 if none
         r = lm[ok] / ref[ok]
-        # the scale from the joints without a slip (iterated once: the median first, then the unflagged)
-        scale = float(np.median(r)) - 1.0 if r.size else 0.0
-        quiet = np.abs(ref[ok] * (1 + scale) - lm[ok]) <= SLIP_SIGMA * sig[ok]
-        scale = float(np.median(r[quiet])) - 1.0 if quiet.any() else scale
+        quiet = np.abs(r - 1.0) <= SCALE_PRIOR
+        scale = float(np.median(r[quiet])) - 1.0 if quiet.any() else 0.0
     deficit = ref * (1 + scale) - lm
     slip = ok & (np.abs(deficit) > SLIP_SIGMA * sig)
     # two neighbouring joints off by opposite amounts that cancel: their common weld is misplaced, not a slip
