@@ -291,6 +291,8 @@ def detect_welds(logs, *, cup_spacing_m: float | None = None) -> dict:
         out = {k: np.zeros(0) for k in WELD_COLUMNS}
         out["weld_id"] = np.zeros(0, np.int64)
         out["n_shocks"] = np.zeros(0, np.int64)
+        out["n_extra"] = np.zeros(0, np.int64)
+        out["in_tally"] = np.zeros(0, bool)
         return {**out, "info": info}
     groups = _group(tr, spacing, tp)
     c_shock = 1.0 - np.exp(-0.5 * tr["snr"] ** 2)
