@@ -147,7 +147,7 @@ def _observe_independent(x, C, v):
     dk = x[15] if len(x) > 15 else 0.0
     b1 = lambda M: math.atan2(M[2, 0] + u[0], M[2, 2] + u[2])
     b2 = lambda M: math.atan2(M[2, 1] + u[1], M[2, 2] + u[2])
-    val = {"odometer": vbc[0] - (1 + dk) * vbt[0], "nhc_y": vbc[1] - vbt[1], "nhc_z": vbc[2] - vbt[2],
+    val = {"odometer": vbc[0] - (1 + dk) * vbt[0], "joint_length": vbc[0] - (1 + dk) * vbt[0], "nhc_y": vbc[1] - vbt[1], "nhc_z": vbc[2] - vbt[2],
            "pendulum_b1": b1(Ct) - b1(C), "pendulum_b2": b2(Ct) - b2(C),
            "zupt_e": x[3], "zupt_n": x[4], "zupt_u": x[5], "marker_lat": x[6], "marker_lon": x[7], "marker_h": x[8]}
     return np.array([val[n] for n in LAY.slot_names])
