@@ -121,8 +121,29 @@ def _pipeline_options(args) -> dict:
     return kw
 
 
-def _write_pipeline_features(args, logs, opts: dict, out, info: dict) -> None:
-    """welds.parquet and slips.parquet (estimator.welds / estimator.joints) and their estimate.json entries."""
+def rejection_slips_of(sol, logs, joints: dict) -> dict:
+    """estimator.joints.rejection_slips from an aided Solution: its speed and speed sigma, the epochs
+    where its odometer (or joint_length) rows were rejected, and the log's odometer."""
+    import numpy as np
+
+    from .joints import rejection_slips
+
+    tab = sol.table
+    sp = np.sqrt(sum(np.asarray(tab[f"vel_{a}_mps"], float) ** 2 for a in "enu"))
+    ss = np.sqrt(sum(np.asarray(tab[f"sigma_vel_{a}_mps"], float) ** 2 for a in "enu"))
+    rej = np.zeros(len(tab["time_s"]), bool)
+    for name in ("odometer", "joint_length"):
+        g = sol.innovations.get(name)
+        if g is not None and len(g["rejected"]) == len(rej):
+            rej |= np.asarray(g["rejected"]).any(axis=1)
+    odo = logs.odometer if not isinstance(logs, dict) else logs.get("odometer")
+    return rejection_slips(tab["time_s"], sp, ss, np.asarray(odo["time_s"], float),
+                           np.asarray(odo["odo_distance_m"], float), rej, joints)
+
+
+def _write_pipeline_features(args, logs, opts: dict, out, info: dict, sol=None) -> None:
+    """welds.parquet and slips.parquet (estimator.welds / estimator.joints; with an aided solution also
+    the slips outside the joints from its odometer rejections) and their estimate.json entries."""
     if getattr(args, "no_welds", False):
         return
     from types import SimpleNamespace
@@ -141,6 +162,13 @@ def _write_pipeline_features(args, logs, opts: dict, out, info: dict) -> None:
     info["joints"] = joints["info"]
     if not getattr(args, "no_slips", False):
         sl = slips_table(joints)
+        info["joints"]["slips_from_joints"] = int(len(sl["slip_id"]))
+        if sol is not None and (logs.odometer if not isinstance(logs, dict) else logs.get("odometer")) is not None:
+            from .joints import merge_slips
+
+            rs = rejection_slips_of(sol, logs, joints)
+            info["joints"]["slips_from_rejections"] = int(len(rs["slip_id"]))
+            sl = merge_slips(sl, rs)
         info["outputs"]["slips"] = str(write_slips(out, sl))
         info["joints"]["slips_reported"] = int(len(sl["slip_id"]))
 
@@ -244,7 +272,7 @@ def run(args) -> int:
     meta = {"source": str(logs.source), "format": logs.format, "mode": info["mode"]}
     paths = write_solution(out, table, bends=bends, metadata=meta, spacing_m=args.spacing_m)
     info["outputs"] = {k: str(v) for k, v in paths.items()}
-    _write_pipeline_features(args, logs, pipe_opts, out, info)
+    _write_pipeline_features(args, logs, pipe_opts, out, info, sol=None if args.no_aiding else sol)
     info["bends_found"] = int(len(bends["bend_id"]))
     info["length_m"] = float(table["arclength_m"][-1] - table["arclength_m"][0])
     info["runtime_s"] = time.perf_counter() - t_start

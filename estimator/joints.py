@@ -38,7 +38,7 @@ import numpy as np
 from navcore.errors import InputError
 
 __all__ = ["JOINT_SIGMA_M", "TALLY_SIGMA_M", "SLIP_SIGMA", "read_pipe_tally", "joint_table", "slips_table",
-           "corrected_speed", "SLIP_COLUMNS", "JOINT_COLUMNS"]
+           "corrected_speed", "rejection_slips", "merge_slips", "SLIP_COLUMNS", "JOINT_COLUMNS"]
 
 JOINT_SIGMA_M = 0.0125      # nominal joint length: +- 25 mm construction tolerance taken as 2 sigma (pipe
                             # cut to the specified length: end bevel re-cut and the 1.6 +- 0.8 mm root
@@ -245,3 +245,50 @@ def slips_table(joints: dict) -> dict:
     for i, c in enumerate(SLIP_COLUMNS[1:]):
         out[c] = a[:, i]
     return out
+
+
+REJECT_GAP_S = 0.5          # odometer rejections closer than this are one stretch (the gate flickers in a slip)
+
+
+def rejection_slips(t_ep, speed_mps, sigma_speed_mps, t_odo, d_odo, rejected, joints: dict, *, min_m: float = 0.0) -> dict:
+    """Slips from the aided filter's odometer rejections (the estimator's own slip detection: the
+    gate's slip side) where the joint lengths do not tell: stretches of rejected epochs (gaps below
+    REJECT_GAP_S merged), except those inside one joint without a slip (contradicted by its length)
+    and those overlapping a slip joint (reported from the joint); distance lost = the filter's distance (integral of its speed) minus the odometer's over the
+    stretch, sigma = the filter's mean speed sigma x the stretch's duration. Rows as ``slips_table``
+    (those losing more than ``min_m``)."""
+    t_ep, rej = np.asarray(t_ep, float), np.asarray(rejected, bool)
+    a_j, b_j = np.asarray(joints.get("t_start_s", []), float), np.asarray(joints.get("t_end_s", []), float)
+    slip_j = np.asarray(joints.get("slip", np.zeros(a_j.size, bool)), bool)
+    idx = np.flatnonzero(rej)
+    rows = []
+    if idx.size:
+        dt = float(np.median(np.diff(t_ep))) if len(t_ep) > 1 else 0.01
+        gap = max(1, int(round(REJECT_GAP_S / dt)))
+        for r in np.split(idx, np.flatnonzero(np.diff(idx) > gap) + 1):
+            k0, k1 = max(int(r[0]) - 1, 0), int(r[-1])
+            ta, tb = float(t_ep[k0]), float(t_ep[k1])
+            sl = slice(k0, k1 + 1)
+            ins = float(np.trapezoid(speed_mps[sl], t_ep[sl])) if k1 > k0 else 0.0
+            da, db = np.interp([ta, tb], t_odo, d_odo)
+            lost = ins - float(db - da)
+            sig = max(float(np.mean(sigma_speed_mps[sl])) * (tb - ta), 1e-3)
+            # a joint length is the stronger evidence: a stretch inside one joint that is not a slip joint
+            # is contradicted, one overlapping a slip joint is that joint's slip (reported from the joint)
+            inside_quiet = np.any((a_j <= ta) & (b_j >= tb) & ~slip_j)
+            on_slip_joint = np.any((a_j <= tb) & (b_j >= ta) & slip_j)
+            if lost > min_m and not inside_quiet and not on_slip_joint:
+                rows.append((ta, tb, float(da), float(db), lost, 1.0 - math.exp(-0.5 * (lost / sig) ** 2), sig))
+    a = np.array(rows, float).reshape(-1, len(SLIP_COLUMNS) - 1)
+    out = {"slip_id": np.arange(len(rows), dtype=np.int64)}
+    for i, c in enumerate(SLIP_COLUMNS[1:]):
+        out[c] = a[:, i]
+    return out
+
+
+def merge_slips(*tables) -> dict:
+    """Slip tables concatenated in start-time order (slip_id renumbered)."""
+    cols = SLIP_COLUMNS[1:]
+    cat = {c: np.concatenate([np.asarray(t[c], float) for t in tables]) for c in cols}
+    order = np.argsort(cat["t_start_s"], kind="stable")
+    return {"slip_id": np.arange(order.size, dtype=np.int64), **{c: cat[c][order] for c in cols}}
