@@ -121,56 +121,20 @@ def _pipeline_options(args) -> dict:
     return kw
 
 
-def rejection_slips_of(sol, logs, joints: dict) -> dict:
-    """estimator.joints.rejection_slips from an aided Solution: its speed and speed sigma, the epochs
-    where its odometer (or joint_length) rows were rejected, and the log's odometer."""
-    import numpy as np
-
-    from .joints import rejection_slips
-
-    tab = sol.table
-    sp = np.sqrt(sum(np.asarray(tab[f"vel_{a}_mps"], float) ** 2 for a in "enu"))
-    ss = np.sqrt(sum(np.asarray(tab[f"sigma_vel_{a}_mps"], float) ** 2 for a in "enu"))
-    rej = np.zeros(len(tab["time_s"]), bool)
-    for name in ("odometer", "joint_length"):
-        g = sol.innovations.get(name)
-        if g is not None and len(g["rejected"]) == len(rej):
-            rej |= np.asarray(g["rejected"]).any(axis=1)
-    odo = logs.odometer if not isinstance(logs, dict) else logs.get("odometer")
-    return rejection_slips(tab["time_s"], sp, ss, np.asarray(odo["time_s"], float),
-                           np.asarray(odo["odo_distance_m"], float), rej, joints)
-
-
 def _write_pipeline_features(args, logs, opts: dict, out, info: dict, sol=None) -> None:
-    """welds.parquet and slips.parquet (estimator.welds / estimator.joints; with an aided solution also
-    the slips outside the joints from its odometer rejections) and their estimate.json entries."""
+    """welds.parquet and slips.parquet (estimator.export.write_pipeline_outputs) and their estimate.json
+    entries, unless --no-welds."""
     if getattr(args, "no_welds", False):
         return
     from types import SimpleNamespace
 
-    import numpy as np
-
-    from .export import write_slips, write_weld_tally
-    from .joints import slips_table
-    from .observations.joint_length import joint_analysis
+    from .export import write_pipeline_outputs
 
     cfg = SimpleNamespace(pipe_tally_m=opts.get("pipe_tally_m"), pipe_tally_sigma_m=opts.get("pipe_tally_sigma_m"),
                           joint_length_m=opts.get("joint_length_m"))
-    welds, joints = joint_analysis(logs, cfg)
-    info["outputs"]["welds"] = str(write_weld_tally(out, welds))
-    info["welds"] = {**welds["info"], "in_tally": int(np.sum(welds["in_tally"]))}
-    info["joints"] = joints["info"]
-    if not getattr(args, "no_slips", False):
-        sl = slips_table(joints)
-        info["joints"]["slips_from_joints"] = int(len(sl["slip_id"]))
-        if sol is not None and (logs.odometer if not isinstance(logs, dict) else logs.get("odometer")) is not None:
-            from .joints import merge_slips
-
-            rs = rejection_slips_of(sol, logs, joints)
-            info["joints"]["slips_from_rejections"] = int(len(rs["slip_id"]))
-            sl = merge_slips(sl, rs)
-        info["outputs"]["slips"] = str(write_slips(out, sl))
-        info["joints"]["slips_reported"] = int(len(sl["slip_id"]))
+    res = write_pipeline_outputs(out, logs, cfg, sol, slips=not getattr(args, "no_slips", False))
+    info["outputs"].update(res.pop("outputs"))
+    info.update(res)
 
 
 def run(args) -> int:

@@ -24,7 +24,8 @@ import numpy as np
 
 from navcore import schema
 
-__all__ = ["write_solution", "write_bends", "write_weld_tally", "write_slips", "decimate_indices", "write_geojson", "write_kml", "write_csv"]
+__all__ = ["write_solution", "write_bends", "write_weld_tally", "write_slips", "write_pipeline_outputs",
+           "rejection_slips_of", "decimate_indices", "write_geojson", "write_kml", "write_csv"]
 
 
 def decimate_indices(arclength_m, spacing_m: float) -> np.ndarray:
@@ -152,6 +153,48 @@ def write_weld_tally(out_dir, welds: dict, metadata: dict | None = None) -> Path
 def write_slips(out_dir, slips: dict, metadata: dict | None = None) -> Path:
     """slips.parquet: the slips of ``estimator.joints.slips_table``."""
     return schema.write_table(Path(out_dir) / "slips.parquet", "joint_slips", slips, metadata=metadata)
+
+
+def rejection_slips_of(sol, logs, joints: dict) -> dict:
+    """estimator.joints.rejection_slips from an aided Solution: its speed and speed sigma, the epochs
+    where its odometer (or joint_length) rows were rejected, and the log's odometer."""
+    from .joints import rejection_slips
+
+    tab = sol.table
+    sp = np.sqrt(sum(np.asarray(tab[f"vel_{a}_mps"], float) ** 2 for a in "enu"))
+    ss = np.sqrt(sum(np.asarray(tab[f"sigma_vel_{a}_mps"], float) ** 2 for a in "enu"))
+    rej = np.zeros(len(tab["time_s"]), bool)
+    for name in ("odometer", "joint_length"):
+        g = sol.innovations.get(name)
+        if g is not None and len(g["rejected"]) == len(rej):
+            rej |= np.asarray(g["rejected"]).any(axis=1)
+    odo = logs.get("odometer") if isinstance(logs, dict) else logs.odometer
+    return rejection_slips(tab["time_s"], sp, ss, np.asarray(odo["time_s"], float),
+                           np.asarray(odo["odo_distance_m"], float), rej, joints)
+
+
+def write_pipeline_outputs(out_dir, logs, cfg, sol=None, *, slips: bool = True) -> dict:
+    """welds.parquet (the weld tally) and, with ``slips``, slips.parquet (joint slips, plus the aided
+    solution's odometer-rejection slips where the joints do not tell) in ``out_dir``; ``cfg``: anything
+    with pipe_tally_m / pipe_tally_sigma_m / joint_length_m (an EstimatorConfig). Returns the
+    estimate.json entries: outputs, welds, joints."""
+    from .joints import merge_slips, slips_table
+    from .observations.joint_length import joint_analysis
+
+    welds, joints = joint_analysis(logs, cfg)
+    out = {"outputs": {"welds": str(write_weld_tally(out_dir, welds))},
+           "welds": {**welds["info"], "in_tally": int(np.sum(welds["in_tally"]))}, "joints": dict(joints["info"])}
+    if slips:
+        sl = slips_table(joints)
+        out["joints"]["slips_from_joints"] = int(len(sl["slip_id"]))
+        odo = logs.get("odometer") if isinstance(logs, dict) else getattr(logs, "odometer", None)
+        if sol is not None and odo is not None:
+            rs = rejection_slips_of(sol, logs, joints)
+            out["joints"]["slips_from_rejections"] = int(len(rs["slip_id"]))
+            sl = merge_slips(sl, rs)
+        out["outputs"]["slips"] = str(write_slips(out_dir, sl))
+        out["joints"]["slips_reported"] = int(len(sl["slip_id"]))
+    return out
 
 
 def write_solution(out_dir, table: dict, *, bends: dict | None = None, metadata: dict | None = None,

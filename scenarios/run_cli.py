@@ -22,7 +22,7 @@ Folder layout written (each file atomically):
     DIR/estimate/solution_uncorrected.parquet "uncorrected" (seed Fig. 6 dashed line): odometer dead reckoning,
                                               gyro-only attitude from the same initial state, odometer distance
                                               along body x, no filter (estimator.deadreckoning)
-    DIR/estimate/bends.parquet, odometer_flags.parquet, estimate.json
+    DIR/estimate/bends.parquet, welds.parquet, slips.parquet, odometer_flags.parquet, estimate.json
     DIR/solution.parquet (+ .geojson/.kml/.csv)  the best solution (smoother if present)
     DIR/score.json, DIR/plots/*.png, DIR/report.html
     DIR/processings/<name>/estimate/*, solution.*, score.json   (the other processings; pigtwin-survey also
@@ -107,6 +107,9 @@ def estimate_run(out: Path, est_cfg: dict, *, log=_step, logs_dir: Path | None =
         if chainage0:                      # solution arclength 0 = launch: shift to pipeline chainage
             bends = {**bends, **{c: np.asarray(bends[c], float) + chainage0 for c in ("s_start_m", "s_end_m")}}
         write_table(est / "bends.parquet", "bends", bends)
+        from estimator.export import write_pipeline_outputs
+
+        pipe_info = write_pipeline_outputs(est, logs, cfg, sol)     # welds.parquet, slips.parquet (issue 16)
         odo = sol.innovations.get("odometer") if sol.innovations else None
         flags = np.zeros(0)
         if odo is not None and len(odo["time_s"]):
@@ -122,7 +125,8 @@ def estimate_run(out: Path, est_cfg: dict, *, log=_step, logs_dir: Path | None =
                "settings": dict(est_cfg), "heading_consider": cfg.heading_consider, "marker_adjust": cfg.marker_adjust,
                "auto_noise": cfg.auto_noise, "launch_chainage_m": float(chainage0),
                "imu_samples": n_imu, "wall_s": wall, "imu_samples_per_s": n_imu / max(wall, 1e-9),
-               "init": {"notes": list(getattr(init, "notes", []))}, "notes": list(sol.notes)}
+               "init": {"notes": list(getattr(init, "notes", []))}, "notes": list(sol.notes),
+               "welds": pipe_info["welds"], "joints": pipe_info["joints"]}
     from estimator.health import health_report, one_line
 
     summary["health"] = health_report(sol)

@@ -182,3 +182,21 @@ def test_scores_closed_form():
     assert r["slips_true_over_min"] == 2 and r["slips_reported"] == 2
     assert r["slip_joint_recall"] == pytest.approx(0.5) and r["slip_joint_precision"] == pytest.approx(0.5)
     assert r["slip_lost_error_rms_m"] == pytest.approx(0.05)
+
+
+def test_rejection_slips_where_the_joints_do_not_tell():
+    from estimator.joints import rejection_slips
+
+    t = np.arange(0.0, 30.0, 0.01)
+    speed = np.full(t.size, 1.0)
+    odo = t - 0.5 * np.clip(t - 10.0, 0.0, 1.0)                  # the wheel stalls half of [10, 11] s
+    rej = (t >= 10.0) & (t <= 11.0)
+    none = {"t_start_s": np.zeros(0), "t_end_s": np.zeros(0), "slip": np.zeros(0, bool)}
+    s = rejection_slips(t, speed, np.full(t.size, 0.01), t, odo, rej, none)
+    assert len(s["slip_id"]) == 1
+    assert s["distance_lost_m"][0] == pytest.approx(0.5, abs=0.011)      # one epoch either side
+    assert s["t_start_s"][0] == pytest.approx(10.0, abs=0.02) and s["t_end_s"][0] == pytest.approx(11.0, abs=0.02)
+    quiet = {"t_start_s": np.array([5.0]), "t_end_s": np.array([20.0]), "slip": np.array([False])}
+    assert len(rejection_slips(t, speed, np.full(t.size, 0.01), t, odo, rej, quiet)["slip_id"]) == 0
+    slipping = {**quiet, "slip": np.array([True])}
+    assert len(rejection_slips(t, speed, np.full(t.size, 0.01), t, odo, rej, slipping)["slip_id"]) == 0
