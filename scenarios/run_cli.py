@@ -58,7 +58,26 @@ def _step(msg):
     print(f"[{time.strftime('%H:%M:%S')}] {msg}", file=sys.stderr, flush=True)
 
 
-def estimate_run(out: Path, est_cfg: dict, *, log=_step, logs_dir: Path | None = None, progress: bool = False) -> dict:
+def spec_joint_length(sc) -> float | None:
+    """The scenario's pipeline spec girth-weld spacing (its nominal joint length) [m], or None: what
+    ``pigtwin run`` gives the weld tally / slip outputs as the nominal when the estimator settings name
+    neither ``joint_length_m`` nor ``pipe_tally_m`` (docs/estimator-io.md)."""
+    from twin.pipeline import load_spec
+
+    p = Path(str(getattr(sc, "pipeline", "")))
+    root = Path(__file__).resolve().parents[1]
+    for c in ([p] if p.suffix in (".yaml", ".yml") else [root / "pipelines" / p.name / "spec.yaml"]):
+        try:
+            if c.is_file():
+                w = load_spec(c).welds
+                return float(w.spacing_m) if w is not None else None
+        except Exception:           # an unreadable spec: no nominal, the outputs learn it
+            return None
+    return None
+
+
+def estimate_run(out: Path, est_cfg: dict, *, log=_step, logs_dir: Path | None = None, progress: bool = False,
+                 joint_length_m: float | None = None) -> dict:
     """Run the estimator on ``logs_dir`` (default DIR/logs) and write DIR/estimate/* and DIR/solution.*
     (GeoJSON/KML with the bend points); returns a summary. Bend arclengths are pipeline chainage when the
     log's meta.json gives the launch chainage (as ``pigtwin estimate`` does)."""
@@ -109,7 +128,9 @@ def estimate_run(out: Path, est_cfg: dict, *, log=_step, logs_dir: Path | None =
         write_table(est / "bends.parquet", "bends", bends)
         from estimator.export import write_pipeline_outputs
 
-        pipe_info = write_pipeline_outputs(est, logs, cfg, sol)     # welds.parquet, slips.parquet (issue 16)
+        pipe_cfg = cfg if (cfg.joint_length_m or cfg.pipe_tally_m or not joint_length_m) else cfg.replace(
+            joint_length_m=joint_length_m)
+        pipe_info = write_pipeline_outputs(est, logs, pipe_cfg, sol)   # welds.parquet, slips.parquet (issue 16)
         odo = sol.innovations.get("odometer") if sol.innovations else None
         flags = np.zeros(0)
         if odo is not None and len(odo["time_s"]):
@@ -308,7 +329,8 @@ def run_scenario(sc, out: Path, *, plots=True, reuse_sim=False, log=_step, singl
             logs_dir = folder / "logs"
         elif folder != out:
             logs_dir = out / "logs"
-        res = estimate_run(folder, p.estimator, log=log, logs_dir=logs_dir, progress=progress)
+        res = estimate_run(folder, p.estimator, log=log, logs_dir=logs_dir, progress=progress,
+                           joint_length_m=spec_joint_length(sc))
         sc_p = score_dir(folder, base=out if folder != out else None)
         times[f"estimate_{p.name}_s"] = time.perf_counter() - t0
         results[p.name], scores[p.name] = res, sc_p
