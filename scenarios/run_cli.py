@@ -22,7 +22,7 @@ Folder layout written (each file atomically):
     DIR/estimate/solution_uncorrected.parquet "uncorrected" (seed Fig. 6 dashed line): odometer dead reckoning,
                                               gyro-only attitude from the same initial state, odometer distance
                                               along body x, no filter (estimator.deadreckoning)
-    DIR/estimate/bends.parquet, odometer_flags.parquet, estimate.json
+    DIR/estimate/bends.parquet, welds.parquet, slips.parquet, odometer_flags.parquet, estimate.json
     DIR/solution.parquet (+ .geojson/.kml/.csv)  the best solution (smoother if present)
     DIR/score.json, DIR/plots/*.png, DIR/report.html
     DIR/processings/<name>/estimate/*, solution.*, score.json   (the other processings; pigtwin-survey also
@@ -76,7 +76,26 @@ def _write_strain(est: Path, prof: dict, chainage0: float, logs) -> None:
     write_table(est / "strain.parquet", "strain", st, metadata={"outer_diameter_m": float(od)})
 
 
-def estimate_run(out: Path, est_cfg: dict, *, log=_step, logs_dir: Path | None = None, progress: bool = False) -> dict:
+def spec_joint_length(sc) -> float | None:
+    """The scenario's pipeline spec girth-weld spacing (its nominal joint length) [m], or None: what
+    ``pigtwin run`` gives the weld tally / slip outputs as the nominal when the estimator settings name
+    neither ``joint_length_m`` nor ``pipe_tally_m`` (docs/estimator-io.md)."""
+    from twin.pipeline import load_spec
+
+    p = Path(str(getattr(sc, "pipeline", "")))
+    root = Path(__file__).resolve().parents[1]
+    for c in ([p] if p.suffix in (".yaml", ".yml") else [root / "pipelines" / p.name / "spec.yaml"]):
+        try:
+            if c.is_file():
+                w = load_spec(c).welds
+                return float(w.spacing_m) if w is not None else None
+        except Exception:           # an unreadable spec: no nominal, the outputs learn it
+            return None
+    return None
+
+
+def estimate_run(out: Path, est_cfg: dict, *, log=_step, logs_dir: Path | None = None, progress: bool = False,
+                 joint_length_m: float | None = None) -> dict:
     """Run the estimator on ``logs_dir`` (default DIR/logs) and write DIR/estimate/* and DIR/solution.*
     (GeoJSON/KML with the bend points); returns a summary. Bend arclengths are pipeline chainage when the
     log's meta.json gives the launch chainage (as ``pigtwin estimate`` does)."""
@@ -127,6 +146,11 @@ def estimate_run(out: Path, est_cfg: dict, *, log=_step, logs_dir: Path | None =
             bends = {**bends, **{c: np.asarray(bends[c], float) + chainage0 for c in ("s_start_m", "s_end_m")}}
         write_table(est / "bends.parquet", "bends", bends)
         _write_strain(est, prof, chainage0, logs)
+        from estimator.export import write_pipeline_outputs
+
+        pipe_cfg = cfg if (cfg.joint_length_m or cfg.pipe_tally_m or not joint_length_m) else cfg.replace(
+            joint_length_m=joint_length_m)
+        pipe_info = write_pipeline_outputs(est, logs, pipe_cfg, sol)   # welds.parquet, slips.parquet (issue 16)
         odo = sol.innovations.get("odometer") if sol.innovations else None
         flags = np.zeros(0)
         if odo is not None and len(odo["time_s"]):
@@ -142,7 +166,8 @@ def estimate_run(out: Path, est_cfg: dict, *, log=_step, logs_dir: Path | None =
                "settings": dict(est_cfg), "heading_consider": cfg.heading_consider, "marker_adjust": cfg.marker_adjust,
                "auto_noise": cfg.auto_noise, "launch_chainage_m": float(chainage0),
                "imu_samples": n_imu, "wall_s": wall, "imu_samples_per_s": n_imu / max(wall, 1e-9),
-               "init": {"notes": list(getattr(init, "notes", []))}, "notes": list(sol.notes), "bend_notes": bend_notes}
+               "init": {"notes": list(getattr(init, "notes", []))}, "notes": list(sol.notes), "bend_notes": bend_notes,
+               "welds": pipe_info["welds"], "joints": pipe_info["joints"]}
     from estimator.health import health_report, one_line
 
     summary["health"] = health_report(sol)
@@ -325,7 +350,8 @@ def run_scenario(sc, out: Path, *, plots=True, reuse_sim=False, log=_step, singl
             logs_dir = folder / "logs"
         elif folder != out:
             logs_dir = out / "logs"
-        res = estimate_run(folder, p.estimator, log=log, logs_dir=logs_dir, progress=progress)
+        res = estimate_run(folder, p.estimator, log=log, logs_dir=logs_dir, progress=progress,
+                           joint_length_m=spec_joint_length(sc))
         sc_p = score_dir(folder, base=out if folder != out else None)
         times[f"estimate_{p.name}_s"] = time.perf_counter() - t0
         results[p.name], scores[p.name] = res, sc_p

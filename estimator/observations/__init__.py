@@ -5,6 +5,8 @@ Built in (registry order = processing order = slot order):
     straight_joint  y / z gyro biases from straight joints between weld transients (off by default;
               first: in its few epochs it replaces the others, see its module)
     zupt      zero velocity while standing still (replaces odometer and NHC then)
+    joint_length  odometer rescaled per pipe joint to its reference length (replaces the odometer
+              between the first and the last detected weld; off by default)
     odometer  odometer speed along body x (robust gate, re-admission)
     nhc       zero lateral / vertical body velocity
     pendulum  B1 / B2 pendulum angles from the specific force
@@ -22,14 +24,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import marker, nhc, odometer, pendulum, straight_joint, zupt
+from . import joint_length, marker, nhc, odometer, pendulum, straight_joint, zupt
 from .base import Observation, PrepareContext, reverse_data
 
 __all__ = ["Observation", "PrepareContext", "Layout", "BUILTIN", "registry", "register", "layout",
            "reverse_data", "prepare_all", "params_all"]
 
-BUILTIN = (straight_joint.OBSERVATION, zupt.OBSERVATION, odometer.OBSERVATION, nhc.OBSERVATION, pendulum.OBSERVATION,
-           marker.OBSERVATION)
+BUILTIN = (straight_joint.OBSERVATION, zupt.OBSERVATION, joint_length.OBSERVATION, odometer.OBSERVATION,
+           nhc.OBSERVATION, pendulum.OBSERVATION, marker.OBSERVATION)
 _REGISTRY = list(BUILTIN)
 
 

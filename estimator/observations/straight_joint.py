@@ -43,7 +43,7 @@ holds for every row of its epoch, and the odometer / NHC / pendulum rows must no
 (estimator.stages.consider_unseen: their lateral innovations are unmodelled accelerometer error and pig
 motion; measured on hilly-10km-markers-v3 with the launcher and receiver only, smoother horizontal RMS
 23.7 m without the constraint, 29.2 m with it and those rows released, filter 134 -> 143 m), so in the
-one epoch at the end of each window (one in ~500 at 100 Hz) it replaces them and the ZUPT
+one epoch at the end of each window (one in ~500 at 100 Hz) it replaces them, the joint-length rows and the ZUPT
 (``suppresses``); it is first in the registry so that the replacement is decided in the same epoch.
 Switch: ``EstimatorConfig.use_straight_joint`` (off by default until it earns its place).
 """
@@ -252,7 +252,7 @@ OBSERVATION = Observation(
     name="straight_joint", slots=("joint_wy", "joint_wz"), use_field="use_straight_joint",
     prepare=prepare, params=params, candidates=candidates, predict=predict, jacobian=jacobian,
     reverse=("instant", "instant", "instant", "instant"), reverse_sign=(-1.0, 1.0, -1.0, 1.0),
-    releases_consider=True, suppresses=("zupt", "odometer", "nhc", "pendulum"),
+    releases_consider=True, suppresses=("zupt", "joint_length", "odometer", "nhc", "pendulum"),
     # not tunable in pigtwin/NoiseTuning-v0 (its action space is the released one); issue 18 adds it
     noise_fields=("gyro_arw_radps_rthz", "joint_axis_rad"), tunable=(),
     config_fields=("gate_sigma", "joint_min_m"),
