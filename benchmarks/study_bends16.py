@@ -36,7 +36,14 @@ def process(run: Path, out: Path, processing: str) -> dict:
         cfg = {**study.run_estimator(False), "use_markers": False}
     else:
         cfg = dict(load_scenario(run / "scenario.yaml").estimator or {})
-    estimate_run(out, cfg, log=lambda *a: None, logs_dir=run / "logs")
+    from scenarios.run_cli import spec_joint_length
+
+    # the nominal joint length from the run's pipeline spec, as `pigtwin run` gives it (construction record)
+    try:
+        nominal = spec_joint_length(load_scenario(run / "scenario.yaml"))
+    except Exception:             # a run folder without a readable scenario: learned from the run
+        nominal = None
+    estimate_run(out, cfg, log=lambda *a: None, logs_dir=run / "logs", joint_length_m=nominal)
     sc = score_dir(out, base=run)
     est = read_json_or_none(out / "estimate" / "estimate.json") or {}
     return {"run": str(run), "bends": sc.get("bends", {}), "strain": sc.get("strain", {}),

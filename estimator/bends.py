@@ -647,9 +647,25 @@ def gyro_bend_angles(bends: dict, prof: dict, sol, imu_t, dtheta, *, straight_m:
     return out
 
 
+def joint_corrected_distance(odo: dict, joints: dict | None) -> np.ndarray:
+    """The odometer's distance with each slip joint's deficit put back and the odometer scale removed
+    (estimator.joints.corrected_speed on the odometer's own samples, integrated), or the odometer's
+    distance as it is without a joint table."""
+    to, do = np.asarray(odo["time_s"], float), np.asarray(odo["odo_distance_m"], float)
+    if joints is None or len(joints.get("t_start_s", ())) == 0 or len(to) < 2:
+        return do
+    from .joints import corrected_speed
+
+    dt = np.r_[0.0, np.diff(to)]
+    v = np.r_[0.0, np.diff(do) / np.maximum(np.diff(to), 1e-12)]
+    vc, _inside = corrected_speed(joints, to, v)
+    return do[0] + np.cumsum(vc * dt)
+
+
 def bends_from_logs(solution_table, logs, *, gyro_arw_radps_rthz: float | None = None, gyro_angles: bool = True,
                     smooth_m: float = 0.2, notes: list | None = None,
-                    outer_diameter_m: float = 0.3239, clipped_pitch: bool = True) -> tuple[dict, dict]:
+                    outer_diameter_m: float = 0.3239, clipped_pitch: bool = True,
+                    joints: dict | None = None) -> tuple[dict, dict]:
     """(bends table, curvature profile) of a solution with its logs (estimator.io.Logs), arclength from launch.
 
     The line distance is ``line_distance`` (odometer, the solution's speed where the wheel slips) when the
@@ -657,7 +673,9 @@ def bends_from_logs(solution_table, logs, *, gyro_arw_radps_rthz: float | None =
     and each bend's angle and plane come from the gyros across it (``gyro_bend_angles``); the detection
     threshold uses the gyro's angle random walk (``gyro_arw_radps_rthz``, else the log's IMU datasheet in
     meta.json, else the geometric bound alone). ``notes`` gets a line per bend the gyro clipped in.
-    ``outer_diameter_m`` (estimator.strain's) sets the elbow radius of ``line_distance``, 10 D_o."""
+    ``outer_diameter_m`` (estimator.strain's) sets the elbow radius of ``line_distance``, 10 D_o.
+    ``joints`` (estimator.joints' joint table from the weld tally): the odometer distance is first corrected
+    joint by joint (``joint_corrected_distance``: slips put back, scale removed)."""
     from .datasheet import datasheet_from_meta
     from .io import imu_arrays
 
@@ -669,7 +687,7 @@ def bends_from_logs(solution_table, logs, *, gyro_arw_radps_rthz: float | None =
             t, dth, _ = imu_arrays(logs)
             dt = np.maximum(np.diff(t), 1e-12)
             turn = (t[1:], np.hypot(dth[1:, 1], dth[1:, 2]) / dt)
-        sol = dict(sol, arclength_m=line_distance(sol, odo["time_s"], odo["odo_distance_m"], turn=turn,
+        sol = dict(sol, arclength_m=line_distance(sol, odo["time_s"], joint_corrected_distance(odo, joints), turn=turn,
                                                   elbow_radius_m=10.0 * outer_diameter_m))
     ds = datasheet_from_meta(getattr(logs, "meta", None) or {})
     if gyro_arw_radps_rthz is None and ds is not None and ds.gyro.get("arw_deg_rth"):

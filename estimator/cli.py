@@ -117,7 +117,7 @@ def _check_finite(table: dict, what: str) -> None:
                              "check the IMU units/axes and the initial state", field=k)
 
 
-def _bends_and_strain(args, logs, table, out, info):
+def _bends_and_strain(args, logs, table, out, info, joints=None):
     """bends (or None with --no-bends), curvature.csv and strain.parquet (unless --no-strain), in pipeline
     chainage when the log says where the pig started; returns (bends, profile)."""
     import io
@@ -140,7 +140,8 @@ def _bends_and_strain(args, logs, table, out, info):
         raise InputError(f"must be a pipe outer diameter in (0, 5] m, got {od}", field="--pipe-od-m")
     notes = []
     bends, prof = bends_from_logs(table, logs, gyro_arw_radps_rthz=arw, outer_diameter_m=od,
-                                  gyro_angles=not getattr(args, "no_gyro_bend_angles", False), notes=notes)
+                                  gyro_angles=not getattr(args, "no_gyro_bend_angles", False), notes=notes,
+                                  joints=joints)
     info["bend_notes"] = notes
     chainage0 = meta_value(logs.meta, "launch_chainage", "m", 0.0)
     if chainage0:
@@ -180,20 +181,22 @@ def _pipeline_options(args) -> dict:
     return kw
 
 
-def _write_pipeline_features(args, logs, opts: dict, out, info: dict, sol=None) -> None:
+def _write_pipeline_features(args, logs, opts: dict, out, info: dict, sol=None):
     """welds.parquet and slips.parquet (estimator.export.write_pipeline_outputs) and their estimate.json
-    entries, unless --no-welds."""
+    entries, unless --no-welds; returns the joint table (None with --no-welds)."""
     if getattr(args, "no_welds", False):
-        return
+        return None
     from types import SimpleNamespace
 
     from .export import write_pipeline_outputs
 
     cfg = SimpleNamespace(pipe_tally_m=opts.get("pipe_tally_m"), pipe_tally_sigma_m=opts.get("pipe_tally_sigma_m"),
                           joint_length_m=opts.get("joint_length_m"))
-    res = write_pipeline_outputs(out, logs, cfg, sol, slips=not getattr(args, "no_slips", False))
-    info["outputs"].update(res.pop("outputs"))
+    keep = {}
+    res = write_pipeline_outputs(out, logs, cfg, sol, slips=not getattr(args, "no_slips", False), keep=keep)
+    info.setdefault("outputs", {}).update(res.pop("outputs"))
     info.update(res)
+    return keep.get("joints")
 
 
 def run(args) -> int:
@@ -275,11 +278,12 @@ def run(args) -> int:
 
         info["health"] = health_report(sol)
     _check_finite(table, "solution")
-    bends, prof = _bends_and_strain(args, logs, table, out, info)
+    joints = _write_pipeline_features(args, logs, pipe_opts, out, info, sol=None if args.no_aiding else sol)
+    bends, prof = _bends_and_strain(args, logs, table, out, info,
+                                    joints=joints if pipe_opts.get("use_joint_length") else None)
     meta = {"source": str(logs.source), "format": logs.format, "mode": info["mode"]}
     paths = write_solution(out, table, bends=bends, metadata=meta, spacing_m=args.spacing_m)
-    info["outputs"] = {k: str(v) for k, v in paths.items()}
-    _write_pipeline_features(args, logs, pipe_opts, out, info, sol=None if args.no_aiding else sol)
+    info.setdefault("outputs", {}).update({k: str(v) for k, v in paths.items()})
     info["bends_found"] = int(len(bends["bend_id"])) if bends is not None else None
     info["length_m"] = float(table["arclength_m"][-1] - table["arclength_m"][0])
     info["runtime_s"] = time.perf_counter() - t_start

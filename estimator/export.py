@@ -173,15 +173,18 @@ def rejection_slips_of(sol, logs, joints: dict) -> dict:
                            np.asarray(odo["odo_distance_m"], float), rej, joints)
 
 
-def write_pipeline_outputs(out_dir, logs, cfg, sol=None, *, slips: bool = True) -> dict:
+def write_pipeline_outputs(out_dir, logs, cfg, sol=None, *, slips: bool = True, keep: dict | None = None) -> dict:
     """welds.parquet (the weld tally) and, with ``slips``, slips.parquet (joint slips, plus the aided
     solution's odometer-rejection slips where the joints do not tell) in ``out_dir``; ``cfg``: anything
     with pipe_tally_m / pipe_tally_sigma_m / joint_length_m (an EstimatorConfig). Returns the
-    estimate.json entries: outputs, welds, joints."""
+    estimate.json entries: outputs, welds, joints; ``keep`` (a dict) gets the joint table as "joints"
+    (estimator.bends' joint-corrected line distance)."""
     from .joints import merge_slips, slips_table
     from .observations.joint_length import joint_analysis
 
     welds, joints = joint_analysis(logs, cfg)
+    if keep is not None:
+        keep["joints"] = joints
     out = {"outputs": {"welds": str(write_weld_tally(out_dir, welds))},
            "welds": {**welds["info"], "in_tally": int(np.sum(welds["in_tally"]))}, "joints": dict(joints["info"])}
     if slips:

@@ -139,18 +139,22 @@ def estimate_run(out: Path, est_cfg: dict, *, log=_step, logs_dir: Path | None =
             write_table(est / "solution_uncorrected.parquet", "solution", _nav_table(dr))
         st.step(names[4])
         best = sol.table
+        from estimator.export import write_pipeline_outputs
+
+        pipe_cfg = cfg if (cfg.joint_length_m or cfg.pipe_tally_m or not joint_length_m) else cfg.replace(
+            joint_length_m=joint_length_m)
+        keep = {}
+        pipe_info = write_pipeline_outputs(est, logs, pipe_cfg, sol, keep=keep)   # welds.parquet, slips.parquet
         bend_notes = []
-        bends, prof = bends_from_logs(best, logs, notes=bend_notes, outer_diameter_m=_outer_diameter(logs))
+        # with the joint-length observation on, the bends' line distance is the same joint-corrected one
+        # (family, 20 runs: location RMS 0.570 -> 0.445 m but recall 0.944 -> 0.930; off by default with it)
+        bends, prof = bends_from_logs(best, logs, notes=bend_notes, outer_diameter_m=_outer_diameter(logs),
+                                      joints=keep.get("joints") if cfg.use_joint_length else None)
         chainage0 = meta_value(logs.meta, "launch_chainage", "m", 0.0) or 0.0
         if chainage0:                      # solution arclength 0 = launch: shift to pipeline chainage
             bends = {**bends, **{c: np.asarray(bends[c], float) + chainage0 for c in ("s_start_m", "s_end_m")}}
         write_table(est / "bends.parquet", "bends", bends)
         _write_strain(est, prof, chainage0, logs)
-        from estimator.export import write_pipeline_outputs
-
-        pipe_cfg = cfg if (cfg.joint_length_m or cfg.pipe_tally_m or not joint_length_m) else cfg.replace(
-            joint_length_m=joint_length_m)
-        pipe_info = write_pipeline_outputs(est, logs, pipe_cfg, sol)   # welds.parquet, slips.parquet (issue 16)
         odo = sol.innovations.get("odometer") if sol.innovations else None
         flags = np.zeros(0)
         if odo is not None and len(odo["time_s"]):
