@@ -52,6 +52,8 @@ Model (body axes at the pig's axis centre; cups at x = +a (front) and -a (rear),
 """
 from __future__ import annotations
 
+from functools import lru_cache
+
 import math
 from dataclasses import dataclass
 
@@ -111,12 +113,19 @@ def ramp_response(t, w, zeta, deriv=0):
     return np.where(t > 0.0, out, 0.0)
 
 
+@lru_cache(maxsize=64)
+def _butter_sos(order, fc, fs):
+    from scipy.signal import butter
+
+    return butter(order, fc, fs=fs, output="sos")
+
+
 def _lp(y, fs, fc, order=4):
-    from scipy.signal import butter, sosfiltfilt
+    from scipy.signal import sosfiltfilt
 
     if fc >= 0.45 * fs or len(y) < 30:
         return y
-    sos = butter(order, fc, fs=fs, output="sos")
+    sos = _butter_sos(int(order), float(fc), float(fs))
     return sosfiltfilt(sos, y, axis=0, padtype="odd", padlen=min(len(y) - 1, int(3 * fs / fc)))
 
 
@@ -350,9 +359,9 @@ def _weld_high_band(hf: HighBand, tt, a_raw, v_ch, fine_fs, f_band):
     """Add one weld window's high band (fine grid tt, raw IMU acceleration, channel velocities) to ``hf``."""
     f_hi = HF_BAND_FRAC * hf.rate_hz
     step = int(round(fine_fs / hf.rate_hz))
-    a = _band(a_raw, fine_fs, f_band, f_hi)[::step]
     om = np.stack([np.zeros(len(v_ch)), v_ch[:, 1], v_ch[:, 3]], -1)
-    w = _band(om, fine_fs, f_band, f_hi)[::step]
+    both = _band(np.hstack([a_raw, om]), fine_fs, f_band, f_hi)[::step]     # one filter pass, column-wise
+    a, w = both[:, :3], both[:, 3:]
     j0 = int(round(tt[0] * hf.rate_hz))
     j1 = min(len(hf.f), j0 + len(a))
     hf.f[j0:j1] += a[: j1 - j0]
@@ -400,6 +409,7 @@ def vibration_high_band(hf: HighBand, ts, s_truth, pig, bore_in, cfg, r_imu, pro
         vel[:, c] = v
     f_band = RESPONSE_BAND_FRAC * cfg.sensor_rate_hz
     f_hi = HF_BAND_FRAC * hf.rate_hz
-    hf.f += _band(_imu_accel(acc, r_imu), hf.rate_hz, f_band, f_hi)
     om = np.stack([np.zeros(len(th)), vel[:, 1], vel[:, 3]], -1)
-    hf.omega += _band(om, hf.rate_hz, f_band, f_hi)
+    both = _band(np.hstack([_imu_accel(acc, r_imu), om]), hf.rate_hz, f_band, f_hi)   # one pass, column-wise
+    hf.f += both[:, :3]
+    hf.omega += both[:, 3:]
