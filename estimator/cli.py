@@ -63,6 +63,12 @@ def add_pipeline_arguments(p: argparse.ArgumentParser) -> None:
                         "its reference length (off by default)")
     g.add_argument("--joint-length-m", type=float, default=None, metavar="L",
                    help="nominal joint length from the pipeline spec [m] (default: learned from the run)")
+    g.add_argument("--straight-joint", action="store_true",
+                   help="straight-joint constraint in the aided filter: the y / z gyro biases from runs of straight "
+                        "joints between the weld shocks (off by default; docs/estimator-io.md)")
+    g.add_argument("--joint-dogleg-deg", type=float, default=None, metavar="SIGMA",
+                   help="angular misalignment at one girth weld, one sigma, from the line's construction records "
+                        "[deg] (default 0.1, an assumption; 0 = perfectly aligned joints)")
     g.add_argument("--pipe-tally", metavar="FILE", default=None,
                    help="pipe tally CSV: joint lengths in line order (length_m[, sigma_m]); overrides "
                         "--joint-length-m")
@@ -172,7 +178,13 @@ def _pipeline_options(args) -> dict:
         raise InputError(f"must be a positive length in metres, got {L}", field="--joint-length-m")
     if getattr(args, "no_welds", False) and getattr(args, "joint_length", False):
         raise InputError("needs the weld tally: drop --no-welds", field="--joint-length")
-    kw = {"use_joint_length": bool(getattr(args, "joint_length", False)), "joint_length_m": L}
+    dog = getattr(args, "joint_dogleg_deg", None)
+    if dog is not None and not (math.isfinite(dog) and 0 <= dog <= 10):
+        raise InputError(f"must be a dogleg sigma in [0, 10] degrees, got {dog}", field="--joint-dogleg-deg")
+    if getattr(args, "no_welds", False) and getattr(args, "straight_joint", False):
+        raise InputError("needs the weld shocks: drop --no-welds", field="--straight-joint")
+    kw = {"use_joint_length": bool(getattr(args, "joint_length", False)), "joint_length_m": L,
+          "use_straight_joint": bool(getattr(args, "straight_joint", False))}
     if getattr(args, "pipe_tally", None):
         from .joints import read_pipe_tally
 
@@ -269,6 +281,10 @@ def run(args) -> int:
             kw["noise"] = noise
             kw["auto_noise"] = False
         cfg = EstimatorConfig(**kw)
+        if getattr(args, "joint_dogleg_deg", None) is not None:     # a construction record, kept by the datasheet rule
+            import dataclasses
+
+            cfg = cfg.replace(noise=dataclasses.replace(cfg.noise, joint_dogleg_rad=math.radians(args.joint_dogleg_deg)))
         with _FilterProgress(not getattr(args, "no_progress", False) and sys.stderr.isatty()) as bar:
             sol = estimate(logs, init, cfg, progress=bar.update)
         table = sol.table

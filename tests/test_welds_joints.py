@@ -161,7 +161,15 @@ def test_estimate_options_checked():
     with pytest.raises(InputError, match="--joint-length"):
         _pipeline_options(ns)
     ns = argparse.Namespace(joint_length_m=12.0, no_welds=False, joint_length=True, pipe_tally=None)
-    assert _pipeline_options(ns) == {"use_joint_length": True, "joint_length_m": 12.0}
+    assert _pipeline_options(ns) == {"use_joint_length": True, "joint_length_m": 12.0, "use_straight_joint": False}
+    ns = argparse.Namespace(joint_length_m=None, no_welds=False, joint_length=False, pipe_tally=None,
+                            straight_joint=True, joint_dogleg_deg=-0.5)
+    with pytest.raises(InputError, match="--joint-dogleg-deg"):
+        _pipeline_options(ns)
+    ns = argparse.Namespace(joint_length_m=None, no_welds=True, joint_length=False, pipe_tally=None,
+                            straight_joint=True, joint_dogleg_deg=None)
+    with pytest.raises(InputError, match="--straight-joint"):
+        _pipeline_options(ns)
 
 
 def test_scores_closed_form():
