@@ -26,6 +26,11 @@ non-finite values, or when its speed exceeds ``max_speed_mps`` (no pig runs at 5
 The command line (``pigtwin estimate``) writes the report to ``estimate.json["health"]``, prints one
 ``pigtwin: warning: estimator health suspect: ...`` line for ``suspect`` and exits with
 ``EXIT_HEALTH_FAILED`` (4, after writing every output) for ``failed``.
+
+An observation may pool its statistics into another group's (``Observation.health_group``: the
+joint-length rows are the odometer's, so the wheel is judged over both) and may declare its gate a
+classifier (``gate_is_classifier``: the straight-joint gate turns away the spans that hold a bend; its
+rejections are not a health signal, its NIS is). ``observations`` in the report stays per group.
 """
 from __future__ import annotations
 
@@ -66,18 +71,49 @@ def _group_stats(g: dict) -> dict:
     return out
 
 
+def _declarations() -> dict:
+    """name -> (health_group, gate_is_classifier) of the registered observations."""
+    try:
+        from .observations import registry
+    except ImportError:
+        return {}
+    return {o.name: (o.health_group, o.gate_is_classifier) for o in registry()}
+
+
+def _pooled(obs: dict, decl: dict) -> dict:
+    """The groups the rules judge: a group with a ``health_group`` pooled into that one (counts summed,
+    mean squared NIS weighted by the used rows); the others as they are."""
+    out = {k: dict(v) for k, v in obs.items() if not decl.get(k, (None, False))[0]}
+    for k, v in obs.items():
+        tgt = decl.get(k, (None, False))[0]
+        if not tgt:
+            continue
+        if tgt not in out:
+            out[tgt] = dict(v)
+            continue
+        a = out[tgt]
+        ms = [(x["nis_mean_sq"], x["used"]) for x in (a, v) if x["nis_mean_sq"] is not None and x["used"]]
+        n_av = a["candidates"] + v["candidates"]
+        a.update(candidates=n_av, used=a["used"] + v["used"], rejected=a["rejected"] + v["rejected"],
+                 readmitted=a["readmitted"] + v["readmitted"],
+                 rejected_frac=((a["rejected"] + v["rejected"] + a["readmitted"] + v["readmitted"]) / n_av) if n_av else 0.0,
+                 nis_mean_sq=(sum(m * u for m, u in ms) / sum(u for _m, u in ms)) if ms else None)
+    return out
+
+
 def health_report(sol, thresholds: dict | None = None) -> dict:
     """The health report of a ``Solution`` (see the module docstring)."""
     th = dict(THRESHOLDS, **(thresholds or {}))
     suspect: list[str] = []
     failed: list[str] = []
     obs = {}
+    decl = _declarations()
     for name, g in (getattr(sol, "innovations", None) or {}).items():
-        st = _group_stats(g)
-        obs[name] = st
+        obs[name] = _group_stats(g)
+    for name, st in _pooled(obs, decl).items():
         if st["candidates"] < th["min_candidates"]:
             continue
-        rf = st["rejected_frac"]
+        rf = 0.0 if decl.get(name, (None, False))[1] else st["rejected_frac"]
         what = "rejected" + (f" or re-admitted ({st['readmitted']} forced)" if st["readmitted"] else "")
         # a forced re-admission widens the covariance because the filter was wrong for longer than the
         # gate allows (estimator.stages.readmit_inflate); with rejections above the suspect level the

@@ -129,3 +129,27 @@ def test_spans_join_straight_joints_only():
         assert not (a < s[7] < b) or (np.isclose(a, s[7]) and np.isclose(b, e[7]))
     S0, E0, W0 = sj.joint_spans({"odometer": odo}, s, e, EstimatorConfig(joint_span_s=0.0), rates, sig)
     assert np.array_equal(S0, s) and not W0.any()
+
+
+def test_health_pools_the_wheel_and_does_not_count_the_classifier_gate():
+    """estimator.health: the joint-length rows are the odometer's (health_group): 40 % of the odometer's 100
+    rows outside the welds rejected, with a forced re-admission, is 0.5 % of the wheel's rows; the straight-joint
+    gate turning away 30 % of its spans (bends) is not a health signal. Unpooled, the same odometer fails."""
+    from types import SimpleNamespace
+
+    from estimator.health import health_report
+
+    def group(n, n_rej, n_ra=0, nis=1.0):
+        avail = np.ones((n, 1), bool)
+        rej = np.zeros((n, 1), bool)
+        rej[:n_rej] = True
+        ra = np.zeros((n, 1), bool)
+        ra[n_rej:n_rej + n_ra] = True
+        return {"available": avail, "used": ~rej, "rejected": rej, "readmitted": ra, "nis": np.full((n, 1), nis)}
+
+    inn = {"odometer": group(100, 40, 1), "joint_length": group(10000, 10), "straight_joint": group(100, 30)}
+    rep = health_report(SimpleNamespace(innovations=inn, states={}, table={}))
+    assert rep["verdict"] == "ok", rep["reasons"]
+    assert rep["observations"]["odometer"]["candidates"] == 100          # reported per group
+    rep2 = health_report(SimpleNamespace(innovations={"odometer": group(100, 40, 1)}, states={}, table={}))
+    assert rep2["verdict"] == "failed"

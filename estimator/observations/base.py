@@ -91,6 +91,11 @@ class Observation:
     tunable: tuple = ()
     log_columns: dict = field(default_factory=dict)
     doc: str = ""
+    # estimator.health: pool this group's gate statistics with another's (the same sensor under another
+    # row: joint_length is the odometer rescaled per joint), and whether its gate is a classifier whose
+    # rejections are part of the design (the straight-joint gate turns away the spans with a bend)
+    health_group: str | None = None
+    gate_is_classifier: bool = False
 
     def __post_init__(self):
         if not self.name.isidentifier():

@@ -64,7 +64,7 @@ OBSERVATION = Observation(
     name="joint_length", slots=("joint_length",), use_field="use_joint_length",
     prepare=prepare, params=odometer.params, candidates=odometer.candidates, predict=odometer.predict,
     jacobian=odometer.jacobian, after_update=odometer.after_update, n_mem=1,
-    reverse=("interval", "interval"), reverse_sign=(-1.0, 1.0), suppresses=("odometer",),
+    reverse=("interval", "interval"), reverse_sign=(-1.0, 1.0), suppresses=("odometer",), health_group="odometer",
     noise_fields=("odometer_mps",),
     config_fields=("use_joint_length", "joint_length_m", "pipe_tally_m", "pipe_tally_sigma_m",
                    "odo_gate_sigma", "odo_gate_slip_sigma", "odo_max_reject_s", "odo_readmit_inflation"),

@@ -252,7 +252,7 @@ OBSERVATION = Observation(
     name="straight_joint", slots=("joint_wy", "joint_wz"), use_field="use_straight_joint",
     prepare=prepare, params=params, candidates=candidates, predict=predict, jacobian=jacobian,
     reverse=("instant", "instant", "instant", "instant"), reverse_sign=(-1.0, 1.0, -1.0, 1.0),
-    releases_consider=True, suppresses=("zupt", "joint_length", "odometer", "nhc", "pendulum"),
+    gate_is_classifier=True, releases_consider=True, suppresses=("zupt", "joint_length", "odometer", "nhc", "pendulum"),
     # not tunable in pigtwin/NoiseTuning-v0 (its action space is the released one); issue 18 adds it
     noise_fields=("gyro_arw_radps_rthz", "joint_axis_rad"), tunable=(),
     config_fields=("gate_sigma", "joint_min_m"),
