@@ -662,10 +662,53 @@ def joint_corrected_distance(odo: dict, joints: dict | None) -> np.ndarray:
     return do[0] + np.cumsum(vc * dt)
 
 
+# Standard fitting angles (ASME B16.9 elbows 45 / 90 / 180 deg, plus the 22.5 deg elbow of the pipeline
+# specs here). A bend the gyro clipped in is an elbow: the gyros' range (150 deg/s for yang2012-mems)
+# is reached at v / R >= 2.6 rad/s, i.e. R <= 2.3 m at the specs' fastest 6 m/s, under any field bend's
+# 20-40 D (>= 6 m for D = 0.3 m); so its angle is one of these. A clipped gyro reads the rate low (the
+# part over its range is cut off), so the gyros' own angle across the bend (``gyro_bend_angles``) is a
+# lower bound: the angle is the smallest fitting angle at or above that reading less its datasheet error,
+# 3 sigma of the scale factor (on the reading) and the misalignment (the unclipped elbows' gyro angle
+# errors: 0.2-1.1 deg on the family dataset).
+ELBOW_ANGLES_DEG = (22.5, 45.0, 90.0, 180.0)
+
+
+def _clipped_fittings(bends, gyro_angle_rad, prof, clip_t, gyro, elbow_angles_deg, notes):
+    """Bends the gyro clipped in (within 1 s of their ends): the angle is the smallest fitting angle of
+    ``elbow_angles_deg`` not under the gyros' lower bound ``gyro_angle_rad`` (comment above; None: kept as
+    measured) and a note says so with its uncertainty (up to the next fitting angle)."""
+    rng = math.radians(float(gyro["range_deg_s"]))
+    t0s = np.interp(bends["s_start_m"], prof["s_m"], prof["time_s"])
+    t1s = np.interp(bends["s_end_m"], prof["s_m"], prof["time_s"])
+    out = {k: np.array(v, copy=True) for k, v in bends.items()}
+    cat = np.sort(np.asarray(elbow_angles_deg if elbow_angles_deg else (), float))
+    sf, mis = 1e-6 * float(gyro.get("scale_factor_ppm", 0.0)), 1e-3 * float(gyro.get("misalignment_mrad", 0.0))
+    for i, (a0, a1) in enumerate(zip(t0s, t1s)):
+        if not np.any((clip_t >= a0 - 1.0) & (clip_t <= a1 + 1.0)):
+            continue
+        msg = f"bend {i}: the gyro clipped at its {math.degrees(rng):.0f} deg/s range in it; "
+        g = float(gyro_angle_rad[i])
+        low = math.degrees(g - 3.0 * math.hypot(sf * g, mis))
+        up = np.flatnonzero(cat >= low)
+        if up.size:
+            k = int(up[0])
+            out["angle_rad"][i] = math.radians(float(cat[k]))
+            out["radius_m"][i] = (out["s_end_m"][i] - out["s_start_m"][i]) / out["angle_rad"][i]
+            nxt = f"{cat[k + 1]:g}" if k + 1 < cat.size else "more"
+            msg += (f"angle {cat[k]:g} deg: the smallest fitting angle over the clipped gyros' {math.degrees(g):.1f} deg "
+                    f"(clipped: {cat[k]:g} deg, or {nxt})")
+        else:
+            msg += "its angle is low"
+        if notes is not None:
+            notes.append(msg)
+    return out
+
+
 def bends_from_logs(solution_table, logs, *, gyro_arw_radps_rthz: float | None = None, gyro_angles: bool = True,
                     smooth_m: float = 0.2, notes: list | None = None,
                     outer_diameter_m: float = 0.3239, clipped_pitch: bool = True,
-                    joints: dict | None = None) -> tuple[dict, dict]:
+                    joints: dict | None = None,
+                    elbow_angles_deg: tuple | None = ELBOW_ANGLES_DEG) -> tuple[dict, dict]:
     """(bends table, curvature profile) of a solution with its logs (estimator.io.Logs), arclength from launch.
 
     The line distance is ``line_distance`` (odometer, the solution's speed where the wheel slips) when the
@@ -702,19 +745,15 @@ def bends_from_logs(solution_table, logs, *, gyro_arw_radps_rthz: float | None =
         # the straights' windows start where the curvature falls under half the detection threshold
         k_floor = 0.5 * detection_threshold(prof, 100.0, gyro_arw_radps_rthz)
         bends = gyro_bend_angles(bends, prof, sol, t, dth, k_floor=k_floor)
+        gyro_angle = np.array(bends["angle_rad"], float)
         rng = math.radians(float(ds.gyro.get("range_deg_s", math.inf))) if ds is not None else math.inf
         if math.isfinite(rng):
             rate = np.abs(dth[1:]) / np.maximum(np.diff(t), 1e-12)[:, None]
             clip_t = t[1:][(rate >= 0.98 * rng).any(axis=1)]
             if clipped_pitch:
                 bends = clipped_bend_pitch(bends, prof, sol, t, dth, dv, clip_t, k_floor=k_floor)
-        if notes is not None and math.isfinite(rng):
-            t0s, t1s = np.interp(bends["s_start_m"], prof["s_m"], prof["time_s"]), \
-                np.interp(bends["s_end_m"], prof["s_m"], prof["time_s"])
-            for i, (a0, a1) in enumerate(zip(t0s, t1s)):
-                if np.any((clip_t >= a0 - 1.0) & (clip_t <= a1 + 1.0)):
-                    notes.append(f"bend {i}: the gyro clipped at its {math.degrees(rng):.0f} deg/s range "
-                                 "in it; its angle is low")
+        if math.isfinite(rng):
+            bends = _clipped_fittings(bends, gyro_angle, prof, clip_t, ds.gyro, elbow_angles_deg, notes)
     return bends, prof
 
 
