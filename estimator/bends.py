@@ -410,6 +410,11 @@ def detect_bends(solution_table, *, max_radius_m: float = 100.0, min_angle_deg: 
                 s0 = cols["s_end_m"][-1] + 1e-6
             if s1 - s0 < 0.5 * step:   # swallowed by the previous bend's extent (touching runs)
                 continue
+            if ang < thr * (s1 - s0):
+                # its mean curvature is under the detection threshold: noise peaks the bridging joined
+                # (a gyro drifting on a 45 deg grade, bends-v1-1mps-v2 s 196-203: 3.5 deg over 6.3 m, 0.98 x
+                # the threshold); every true bend reads >= 2.7 x it (the seed's loops, 0.027 1/m)
+                continue
             p0 = [np.interp(s0, s, prof[c]) for c in ("e_m", "n_m", "u_m")]
             p1 = [np.interp(s1, s, prof[c]) for c in ("e_m", "n_m", "u_m")]
             cols["bend_id"].append(len(cols["bend_id"]))

@@ -194,17 +194,45 @@ def _clipped_logs(t, dth, dvel):
     return Logs()
 
 
+def _level_clipped_turn(angle_deg, radius_m, v):
+    sol, t, dth, _ = _turn_run(angle_deg, radius_m, v=v)
+    dvel = np.zeros((len(t), 3))
+    dvel[1:, 2] = 9.80665 * np.diff(t)                 # level, constant speed: f = (0, 0, g)
+    return sol, _clipped_logs(t, dth, dvel)
+
+
 def test_a_horizontal_bend_the_gyro_clipped_in_is_flagged_and_reads_low():
     """A 90 deg 1.5D elbow (R 0.45 m) at 3 m/s turns at 382 deg/s; a 150 deg/s gyro (the yang2012-mems
     datasheet range) clips: the heading change (nothing else sees it) comes out at about 150/382 of
-    90 deg and the bend gets a note."""
-    sol, t, dth, _ = _turn_run(90.0, 0.45, v=3.0)
-    dvel = np.zeros((len(t), 3))
-    dvel[1:, 2] = 9.80665 * np.diff(t)                 # level, constant speed: f = (0, 0, g)
+    90 deg and the bend gets a note. With the fitting angles that reading is only a lower bound: the
+    smallest fitting over it is 45 deg, and the note says it may be 90 (the gyro cannot tell)."""
+    sol, logs = _level_clipped_turn(90.0, 0.45, 3.0)
     notes = []
-    b, _ = bends_from_logs(sol, _clipped_logs(t, dth, dvel), notes=notes)
+    b, _ = bends_from_logs(sol, logs, notes=notes, elbow_angles_deg=None)
     assert len(b["bend_id"]) == 1 and len(notes) == 1 and "clipped" in notes[0]
     assert math.degrees(b["angle_rad"][0]) == pytest.approx(90.0 * 150.0 / math.degrees(3.0 / 0.45), rel=0.05)
+    notes = []
+    b, _ = bends_from_logs(sol, logs, notes=notes)
+    assert math.degrees(b["angle_rad"][0]) == pytest.approx(45.0) and "or 90" in notes[0]
+
+
+def test_a_clipped_elbow_gets_the_smallest_fitting_angle_over_the_gyros_lower_bound():
+    """A 90 deg 3D elbow (R 0.9 m) at 3 m/s: 191 deg/s against the 150 deg/s range, so the gyros read about
+    90 x 150 / 191 = 71 deg, over the 45 deg fitting: the bend is reported as the 90 deg fitting. The same
+    elbow at 1 m/s (64 deg/s) does not clip and keeps its measured angle."""
+    sol, logs = _level_clipped_turn(90.0, 0.9, 3.0)
+    notes = []
+    raw, _ = bends_from_logs(sol, logs, elbow_angles_deg=None)
+    assert math.degrees(raw["angle_rad"][0]) == pytest.approx(90.0 * 150.0 / math.degrees(3.0 / 0.9), rel=0.05)
+    b, _ = bends_from_logs(sol, logs, notes=notes)
+    assert len(b["bend_id"]) == 1 and math.degrees(b["angle_rad"][0]) == 90.0
+    assert b["radius_m"][0] == pytest.approx((b["s_end_m"][0] - b["s_start_m"][0]) / (0.5 * math.pi))
+    assert "angle 90 deg" in notes[0] and "or 180" in notes[0]
+    sol, logs = _level_clipped_turn(90.0, 0.9, 1.0)
+    notes = []
+    b, _ = bends_from_logs(sol, logs, notes=notes)
+    assert not notes and math.degrees(b["angle_rad"][0]) == pytest.approx(90.0, abs=0.3)
+    assert math.degrees(b["angle_rad"][0]) != 90.0
 
 
 def test_a_vertical_bend_the_gyro_clipped_in_gets_its_pitch_from_the_accelerometers():
@@ -228,8 +256,39 @@ def test_a_vertical_bend_the_gyro_clipped_in_gets_its_pitch_from_the_acceleromet
                lon_rad=np.full_like(s[k], 2.1), height_m=np.cumsum(np.r_[0.0, np.sin(pitch[k][1:]) * np.diff(s[k])]),
                vel_e_mps=np.zeros_like(s[k]), vel_n_mps=v * np.cos(pitch[k]), vel_u_mps=v * np.sin(pitch[k]))
     notes = []
-    b, _ = bends_from_logs(sol, _clipped_logs(t, dth, dvel), notes=notes)
+    b, _ = bends_from_logs(sol, _clipped_logs(t, dth, dvel), notes=notes, elbow_angles_deg=None)
     assert len(b["bend_id"]) == 1 and len(notes) == 1
     assert math.degrees(b["angle_rad"][0]) == pytest.approx(45.0, abs=0.1)
-    b0, _ = bends_from_logs(sol, _clipped_logs(t, dth, dvel), clipped_pitch=False)
+    b0, _ = bends_from_logs(sol, _clipped_logs(t, dth, dvel), clipped_pitch=False, elbow_angles_deg=None)
     assert math.degrees(b0["angle_rad"][0]) < 40.0
+
+
+def _heading_rate_run(kappa_of_s, length_m=40.0, ds=0.01):
+    """A level line whose heading turns at kappa(s) [1/m]; solution table at 1 m/s."""
+    s = np.arange(0.0, length_m, ds)
+    heading = np.cumsum(np.r_[0.0, kappa_of_s(s[1:]) * ds])
+    n_e = np.cumsum(np.r_[0.0, np.sin(heading[1:]) * ds])
+    n_n = np.cumsum(np.r_[0.0, np.cos(heading[1:]) * ds])
+    return {"time_s": s.copy(), "arclength_m": s, "lat_rad": LAT0 + n_n / 6.37e6,
+            "lon_rad": 2.1 + n_e / (6.37e6 * math.cos(LAT0)), "height_m": np.zeros_like(s),
+            "heading_rad": heading, "pitch_rad": np.zeros_like(s)}
+
+
+def test_a_run_of_bridged_noise_peaks_whose_mean_curvature_is_under_the_threshold_is_no_bend():
+    """A slow drift at 0.8 x the 0.01 1/m threshold with a 0.6 m wiggle of 0.5 x it on top, over 8 m: the
+    curvature crosses the threshold every 0.6 m and the gaps are bridged, but the stretch turns by
+    0.8 x 0.01 x 8 m = 3.7 deg over 8 m, a mean under the threshold: not reported. The same wiggle on a
+    3 x threshold arc (13.8 deg over 8 m) is one bend of that angle."""
+    thr = 0.01
+
+    def drift(level):
+        def k(s):
+            on = (s > 16.0) & (s < 24.0)
+            return np.where(on, thr * (level + 0.5 * np.sin(2 * math.pi * s / 0.6)), 0.0)
+        return k
+
+    b = detect_bends(_heading_rate_run(drift(0.8)), max_radius_m=1.0 / thr)
+    assert len(b["bend_id"]) == 0
+    b = detect_bends(_heading_rate_run(drift(3.0)), max_radius_m=1.0 / thr)
+    assert len(b["bend_id"]) == 1
+    assert math.degrees(b["angle_rad"][0]) == pytest.approx(math.degrees(3.0 * thr * 8.0), abs=0.3)
