@@ -455,7 +455,8 @@ def _running_median(x, n):
 
 
 def line_distance(solution_table, odo_time_s, odo_distance_m, *, bin_s: float = 1.0, ref_s: float = 10.0,
-                  slip_frac: float = 0.8, turn=None, elbow_radius_m: float = 3.0):
+                  slip_frac: float = 0.8, turn=None, elbow_radius_m: float = 3.0, flow_s: float = 30.0,
+                  accel=None, quiet_accel_mps2: float = 0.05):
     """Distance travelled along the line at the solution's times [m], from the launch.
 
     The odometer's, except where its wheel slips: a 1 s bin (``bin_s``; weld shocks and wheel bounce
@@ -470,7 +471,18 @@ def line_distance(solution_table, odo_time_s, odo_distance_m, *, bin_s: float = 
     same way: the twin's wheel skids in elbows (bends-v1-1mps-v2 truth: rolled 2.29 m against a 2.44 m
     contact path through the 1.5D elbow, 4.21 / 4.46 m through a 5D one, 23.4 / 26.0 m through the
     vertical elbows) without reading 20 % slow over a whole second, while in a field bend it rolls
-    (``bends_from_logs``: 10 D_o, between the 5D elbows and the 20-40D field bends of the specs)."""
+    (``bends_from_logs``: 10 D_o, between the 5D elbows and the 20-40D field bends of the specs).
+
+    A wheel that slips for longer than the filter can tell (bend-slip-family-v2 run-00000: 0.02 m/s read
+    for 12 s at 0.48 m/s in a 6 m friction zone, the smoother's speed following the wheel) leaves the
+    chainage 3 m short; there (a bin read slow between rolling ones) the speed is at least the flow
+    speed, the median of the rolling bins' speeds within ``flow_s`` either side: the pumps set the flow
+    over minutes, and +-30 s of rolling bins outnumbers the slip of the specs' longest friction zone
+    (7 m at 0.5 m/s, 14 s). (The family's 20 runs: location RMS 0.570 -> 0.513 m, recall 0.944 -> 0.958;
+    +-10 s was worse there, 0.494 m but recall 0.901: it chose 30 s; bends-v1-1mps-v2 0.349 -> 0.334 m.)
+    With ``accel`` = (time_s, specific force (N, 3)) a bin whose accelerometers are quiet (``_quiet_bins``
+    under ``quiet_accel_mps2``, the ZUPT's stillness threshold: the yang2012-mems static segment reads
+    0.017 m/s^2, a pig moving over a slipping wheel >= 0.068) is a stuck pig and keeps the wheel's speed."""
     t = np.asarray(solution_table["time_s"], float)
     to, do = np.asarray(odo_time_s, float), np.asarray(odo_distance_m, float)
     od = np.interp(t, to, do)
@@ -492,7 +504,44 @@ def line_distance(solution_table, odo_time_s, odo_distance_m, *, bin_s: float = 
     v_odo = np.r_[np.diff(od) / np.maximum(np.diff(t), 1e-12), 0.0]
     v_sol = np.clip(np.sum(vel * tang, axis=1), v_odo, np.maximum(v_ref[i_bin], v_odo))
     v = np.where(slip[i_bin], v_sol, v_odo)
+    # a bin whose wheel reads slow between two rolling ones: the pig is driven by the flow, so it moves at
+    # least at the flow speed the wheel read where it rolled around it (``_flow_speed``); the filter's
+    # speed can only raise that (a surge), never lower it (it believes a slowly slipping wheel)
+    wheel = v_bin < slip_frac * v_ref
+    rolling = np.flatnonzero(~wheel)
+    if rolling.size and flow_s > 0:
+        idx = np.arange(len(v_bin))
+        inner = wheel & (idx > rolling[0]) & (idx < rolling[-1])
+        if accel is not None:
+            inner &= ~_quiet_bins(edges, accel, quiet_accel_mps2)
+        v = np.where(inner[i_bin], np.maximum(_flow_speed(v_bin, ~wheel, max(1, int(round(flow_s / bin_s))))[i_bin], v), v)
     return np.r_[0.0, np.cumsum(v[:-1] * np.diff(t))]
+
+
+def _quiet_bins(edges, accel, threshold):
+    """Bins whose specific force (accel = (time_s, f (N, 3))) varies by less than ``threshold`` (the norm of
+    the per-axis standard deviations): a pig standing still (stuck), not one whose wheel slips under it
+    while the cups rub the wall."""
+    ta, f = np.asarray(accel[0], float), np.asarray(accel[1], float)
+    k = np.searchsorted(edges, ta, side="right") - 1
+    ok = (k >= 0) & (k < len(edges) - 1)
+    k, f = k[ok], f[ok]
+    n = np.maximum(np.bincount(k, minlength=len(edges) - 1), 1)[:, None]
+    m1 = np.stack([np.bincount(k, f[:, j], len(edges) - 1) for j in range(3)], 1) / n
+    m2 = np.stack([np.bincount(k, f[:, j] ** 2, len(edges) - 1) for j in range(3)], 1) / n
+    return np.sqrt(np.maximum(m2 - m1 ** 2, 0.0).sum(axis=1)) < threshold
+
+
+def _flow_speed(v_bin, rolling, n):
+    """Median of the rolling bins' speeds within n bins either side (the bin's own reference where none)."""
+    from numpy.lib.stride_tricks import sliding_window_view
+    x = np.where(rolling, v_bin, np.nan)
+    xp = np.concatenate([np.full(n, np.nan), x, np.full(n, np.nan)])
+    win = sliding_window_view(xp, 2 * n + 1)
+    out = np.zeros(len(v_bin))
+    ok = np.isfinite(win).any(axis=1)
+    out[ok] = np.nanmedian(win[ok], axis=1)
+    return out
 
 
 def _body_x_track(imu_t, dtheta, k0, k1, sol):
@@ -730,13 +779,12 @@ def bends_from_logs(solution_table, logs, *, gyro_arw_radps_rthz: float | None =
     sol = solution_table
     odo = getattr(logs, "odometer", None)
     if odo is not None and len(odo.get("time_s", [])) > 1:
-        turn = None
-        if gyro_angles:
-            t, dth, _ = imu_arrays(logs)
-            dt = np.maximum(np.diff(t), 1e-12)
-            turn = (t[1:], np.hypot(dth[1:, 1], dth[1:, 2]) / dt)
+        t, dth, dv = imu_arrays(logs)
+        dt = np.maximum(np.diff(t), 1e-12)
+        turn = (t[1:], np.hypot(dth[1:, 1], dth[1:, 2]) / dt) if gyro_angles else None
+        accel = (t[1:], dv[1:] / dt[:, None])
         sol = dict(sol, arclength_m=line_distance(sol, odo["time_s"], joint_corrected_distance(odo, joints), turn=turn,
-                                                  elbow_radius_m=10.0 * outer_diameter_m))
+                                                  elbow_radius_m=10.0 * outer_diameter_m, accel=accel))
     ds = datasheet_from_meta(getattr(logs, "meta", None) or {})
     if gyro_arw_radps_rthz is None and ds is not None and ds.gyro.get("arw_deg_rth"):
         gyro_arw_radps_rthz = math.radians(float(ds.gyro["arw_deg_rth"])) / 60.0

@@ -292,3 +292,37 @@ def test_a_run_of_bridged_noise_peaks_whose_mean_curvature_is_under_the_threshol
     b = detect_bends(_heading_rate_run(drift(3.0)), max_radius_m=1.0 / thr)
     assert len(b["bend_id"]) == 1
     assert math.degrees(b["angle_rad"][0]) == pytest.approx(math.degrees(3.0 * thr * 8.0), abs=0.3)
+
+
+def _slip_or_stuck(stuck: bool):
+    """0.5 m/s for 80 s; from t = 40 s for 12 s the wheel reads 0.02 m/s and the filter's speed follows it.
+    Slip: the pig keeps moving (its cups rub the wall: specific force std 0.1 m/s^2). Stuck: it stands
+    (the accelerometers read their noise, 0.01 m/s^2)."""
+    t = np.arange(0.0, 80.0, 0.01)
+    bad = (t >= 40.0) & (t < 52.0)
+    v_true = np.where(bad & stuck, 0.0, 0.5)
+    v_wheel = np.where(bad, 0.02, v_true)
+    true_s = np.r_[0.0, np.cumsum(v_true[:-1] * 0.01)]
+    odo = np.r_[0.0, np.cumsum(v_wheel[:-1] * 0.01)]
+    sol = {"time_s": t, "heading_rad": np.zeros_like(t), "pitch_rad": np.zeros_like(t),
+           "vel_e_mps": np.zeros_like(t), "vel_n_mps": v_wheel, "vel_u_mps": np.zeros_like(t)}
+    rng = stream(5, "slip-accel")
+    sig = np.where(bad & stuck, 0.01, 0.1) / math.sqrt(3.0)
+    f = rng.normal(0.0, 1.0, (len(t), 3)) * sig[:, None] + np.array([0.0, 0.0, 9.80665])
+    return sol, t, odo, true_s, (t, f)
+
+
+def test_line_distance_a_long_slow_slip_moves_at_the_flow_speed_a_stuck_pig_does_not():
+    """A 12 s slip the filter cannot tell from a slow pig: the chainage at the flow speed of the rolling
+    bins around it (0.5 m/s), right to 0.05 m where the wheel alone is 5.76 m short. A pig stuck for the same
+    12 s (quiet accelerometers) keeps the wheel's reading."""
+    sol, t, odo, true_s, acc = _slip_or_stuck(False)
+    assert true_s[-1] - odo[-1] == pytest.approx(12 * 0.48, abs=0.02)
+    d = line_distance(sol, t, odo, accel=acc)
+    assert d[-1] == pytest.approx(true_s[-1], abs=0.05)
+    d_off = line_distance(sol, t, odo, accel=acc, flow_s=0.0)
+    assert true_s[-1] - d_off[-1] > 5.0
+    sol, t, odo, true_s, acc = _slip_or_stuck(True)
+    d = line_distance(sol, t, odo, accel=acc)
+    assert d[-1] == pytest.approx(true_s[-1], abs=0.3)     # the wheel's 0.24 m creep over the stop
+    assert line_distance(sol, t, odo)[-1] - true_s[-1] > 5.0   # without the accelerometers: moved on
