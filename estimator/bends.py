@@ -52,7 +52,8 @@ import numpy as np
 
 from navcore import geodesy as geo
 
-__all__ = ["curvature_profile", "detect_bends", "detection_threshold", "tangent_from_attitude", "DIRECTIONS"]
+__all__ = ["curvature_profile", "detect_bends", "detection_threshold", "tangent_from_attitude", "DIRECTIONS",
+           "ELBOW_ANGLES_DEG"]
 
 MAX_STATIONS = 500_000
 _trapz = getattr(np, "trapezoid", None) or np.trapz  # numpy >= 2 / 1.26
