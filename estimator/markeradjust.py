@@ -66,13 +66,17 @@ def _solve(A, b):
         return np.linalg.lstsq(A, b, rcond=None)[0]
 
 
-def _fit_stretch(dr, tm, ta, target, sig_e, prior, mu0=0.0, n_max=800):
+def _fit_stretch(dr, tm, ta, target, sig_e, prior, mu0=0.0, n_max=800, turned=None, sig_a=0.0):
     """Posterior mean of the heading-error path delta(t) and the scale error s given the stretch's
     misclosure (Gaussian conditioning; increments grouped into <= n_max blocks). The prior of
-    delta has mean ``mu0`` (the previous stretch's end value) and covariance ``_heading_cov``.
+    delta has mean ``mu0`` (the previous stretch's end value) and covariance ``_heading_cov`` plus,
+    with ``turned`` (heading turned since t_a at each increment [rad]) and a gyro scale-factor sigma
+    sg (prior[5]), the scale-factor term gamma Theta(t), gamma ~ N(0, sg^2): sg^2 Theta Theta^T.
+    ``sig_a``: fix a's survey sigma (part of ``sig_e``), for the laid-out variance.
 
     Returns (delta at tm (len(dr),), s, posterior variance of delta at the stretch's end)."""
-    s0, sb, q, arw, ss = prior
+    s0, sb, q, arw, ss = prior[:5]
+    sg = prior[5] if len(prior) > 5 else 0.0
     n = len(dr)
     k = max(1, int(np.ceil(n / n_max)))
     nb = (n + k - 1) // k
@@ -82,6 +86,9 @@ def _fit_stretch(dr, tm, ta, target, sig_e, prior, mu0=0.0, n_max=800):
     delta_b = np.full(nb, float(mu0))
     s = 0.0
     K = _heading_cov(tmp, tmp, s0, sb, q, arw)
+    if turned is not None and sg > 0.0:
+        thb = np.concatenate([turned, np.full(pad, turned[-1])]).reshape(nb, k).mean(axis=1)
+        K = K + sg * sg * np.outer(thb, thb)
     if not (np.all(np.isfinite(drp)) and np.all(np.isfinite(target)) and np.all(np.isfinite(K))):
         # a diverged solution (non-finite track): nothing to adjust; the health report says why
         return (np.full(len(tm), float(mu0)), 0.0, float(K[-1, -1]) if np.isfinite(K[-1, -1]) else 0.0, tmp,
@@ -99,7 +106,7 @@ def _fit_stretch(dr, tm, ta, target, sig_e, prior, mu0=0.0, n_max=800):
         delta_b = mu0 + KA @ w
         s = ss * ss * float(c @ w)
     var_end = float(K[-1, -1] - KA[-1] @ _solve(Ce, KA[-1]))
-    pos_var = _laid_out_variance(A, c, K, KA, ss, Ce, cur, s)
+    pos_var = _laid_out_variance(A, c, K, KA, ss, Ce, cur, s, sig_a * sig_a)
     # a posteriori variance factor (least-squares adjustment practice): the fit's normalised
     # misclosure w^T Ce w (= prior deviation + residual misclosure, chi-square with 2 dof when the
     # model holds); beyond its 99 % point (9.21) the model does not describe this stretch (a heading
@@ -113,11 +120,15 @@ def _fit_stretch(dr, tm, ta, target, sig_e, prior, mu0=0.0, n_max=800):
     return np.interp(tm - ta, tmp, delta_b), s, max(var_end, 0.0), tmp, pos_var
 
 
-def _laid_out_variance(A, c, K, KA, ss, Ce, cur, s):
-    """Posterior covariance (nb, 3: EE, NN, EN) of the corrected track laid out from fix a, at the
-    end of each block: the track there is L_b z with L_b = [A_0 .. A_b, 0 .., c_b] (d position /
-    d delta_i, d position / d s), z ~ N(., P_z = diag(K, ss^2)) conditioned on the misclosure
-    (gain P_z J^T Ce^-1, J = [A^T, c]):  L_b P_z L_b^T - (L_b P_z J^T) Ce^-1 (L_b P_z J^T)^T."""
+def _laid_out_variance(A, c, K, KA, ss, Ce, cur, s, ra=0.0):
+    """Covariance (nb, 3: EE, NN, EN) of the corrected track laid out from fix a, at the end of each
+    block, less fix a's own survey variance ``ra`` (the caller adds it): the track there is L_b z
+    with L_b = [A_0 .. A_b, 0 .., c_b] (d position / d delta_i, d position / d s), z ~ N(., P_z =
+    diag(K, ss^2)) conditioned on the misclosure (gain G = P_z J^T Ce^-1, J = [A^T, c]):
+    L_b P_z L_b^T - (L_b P_z J^T) Ce^-1 (L_b P_z J^T)^T. The track is pinned at the surveyed fix a,
+    whose error e_a also enters the misclosure, so the fit's response to it cancels part of it
+    downstream: the error at b is (I - L_b G) e_a + L_b G e_b + L_b (I - G J) z, whose covariance
+    is ra I + the above - ra (L_b G + (L_b G)^T)."""
     cb = -np.cumsum(cur, axis=0) / max(1.0 - s, 1e-9)          # d (position at block b) / d s
     prior = np.empty((A.shape[0], 2, 2))
     for p_ in range(2):
@@ -129,12 +140,13 @@ def _laid_out_variance(A, c, K, KA, ss, Ce, cur, s):
     # L_b P_z J^T: (nb, 2, 2)
     LPJ = np.cumsum(A[:, :, None] * KA[:, None, :], axis=0) + ss * ss * cb[:, :, None] * c[None, None, :]
     CiL = _solve(Ce, LPJ.reshape(-1, 2).T).T.reshape(LPJ.shape)   # Ce^-1 applied to each row of LPJ
-    post = prior - np.einsum("bpr,bqr->bpq", LPJ, CiL)
+    post = prior - np.einsum("bpr,bqr->bpq", LPJ, CiL) - ra * (CiL + np.swapaxes(CiL, 1, 2))
     return np.stack([np.maximum(post[:, 0, 0], 0.0), np.maximum(post[:, 1, 1], 0.0), post[:, 0, 1]], axis=1)
 
 
 def adjust_to_fixes(table: dict, fixes: dict, *, gyro_bias_sigma_radps: float, gyro_bias_rw_radps_rts: float,
-                    gyro_arw_radps_rthz: float, odo_scale_sigma: float, track_var=None) -> dict:
+                    gyro_arw_radps_rthz: float, odo_scale_sigma: float, track_var=None,
+                    gyro_scale_sigma: float = 0.0) -> dict:
     """Return a copy of the navcore ``solution`` ``table`` adjusted to ``fixes``.
 
     ``fixes``: time_s, lat_rad, lon_rad, height_m, sigma_h_m, sigma_v_m (the log's markers table);
@@ -169,6 +181,10 @@ def adjust_to_fixes(table: dict, fixes: dict, *, gyro_bias_sigma_radps: float, g
     tm = 0.5 * (t[1:] + t[:-1])
     sig_head = np.asarray(table.get("sigma_heading_rad", np.full(n, np.radians(5.0))), float)
     dist = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+    # heading turned (unwrapped, clockwise from north) at the epochs and the increments' midpoints:
+    # the gyro scale-factor term's regressor (its sign is immaterial: gamma's prior is symmetric)
+    psi = np.unwrap(np.asarray(table["heading_rad"], float))
+    psi_m = 0.5 * (psi[1:] + psi[:-1])
 
     # horizontal variances: what the table keeps (its heading/scale part removed) + the adjustment's
     has_sigma = "sigma_e_m" in table and "sigma_n_m" in table
@@ -194,9 +210,12 @@ def adjust_to_fixes(table: dict, fixes: dict, *, gyro_bias_sigma_radps: float, g
         # heading offset at the stretch's start: the previous stretch's end value and its posterior
         # sigma (the first stretch: the filter's heading sigma)
         s0 = max(float(sig_head[ka]), 1e-4) if first_x0 is None else max(math.sqrt(var_prev), 1e-5)
-        prior = (s0, gyro_bias_sigma_radps, gyro_bias_rw_radps_rts, gyro_arw_radps_rthz, max(odo_scale_sigma, 1e-6))
+        prior = (s0, gyro_bias_sigma_radps, gyro_bias_rw_radps_rts, gyro_arw_radps_rthz, max(odo_scale_sigma, 1e-6),
+                 gyro_scale_sigma)
+        th_a = np.interp(tf[j], t, psi)
         a_i, sc, var_prev, tblk, pvar = _fit_stretch(dr[seg], tm[seg], tf[j], target, sig_e, prior,
-                                                     mu0=0.0 if first_x0 is None else last_a)
+                                                     mu0=0.0 if first_x0 is None else last_a,
+                                                     turned=psi_m[seg] - th_a, sig_a=float(fsh[j]))
         te = t[ka:kb + 1] - tf[j]
         for c_ in range(2):
             adj[ka:kb + 1, c_] = fsh[j] ** 2 + np.interp(te, tblk, pvar[:, c_], left=0.0)

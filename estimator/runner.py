@@ -416,6 +416,9 @@ def estimate(logs, init, config: EstimatorConfig | None = None, *, unaided: bool
         table = adjust_to_fixes(table, mk, gyro_bias_sigma_radps=nm.gyro_bias_sigma_radps,
                                 gyro_bias_rw_radps_rts=nm.gyro_bias_rw_radps_rts,
                                 gyro_arw_radps_rthz=nm.gyro_arw_radps_rthz, odo_scale_sigma=nm.odo_scale_sigma,
+                                # the datasheet's gyro scale factor + misalignment (the constant that
+                                # track_var's turn term holds): the prior of the closure's gamma Theta
+                                gyro_scale_sigma=nm.gyro_scale_misalignment,
                                 track_var=None if cfg.combine_reverse else fw.get("track_var"))
         notes.append(f"closure-adjusted to {len(mk['time_s'])} surveyed fixes (estimator.markeradjust)")
     np.sqrt(fw["dP"], out=fw["dP"])          # states["sigma"], in place (memory)
