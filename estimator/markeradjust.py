@@ -9,19 +9,27 @@ right shape up to a heading error that starts at some value and drifts with the 
 an along-track (odometer) scale error. For the stretch from fix a (time t_a) to fix b this module
 models
 
-    delta(t) = delta_0 + beta (t - t_a)      CCW rotation (about up) of the estimated track [rad]
-    s                                         scale error of the estimated increments
+    delta(t) = delta_0 + beta (t - t_a) + gamma Theta(t)   CCW rotation (about up) of the estimated track [rad]
+    s                                                       scale error of the estimated increments
 
-and solves for x = (delta_0, beta, s) from the horizontal misclosure
+(Theta(t): the heading turned since t_a, from the solution's unwrapped heading; gamma: the z-gyro
+scale factor + misalignment, prior N(0, gyro_scale_sigma^2) from the datasheet's scale_factor_ppm
+1e-6 + misalignment_mrad 1e-3, ``NoiseModel.gyro_scale_misalignment``, the same constant whose
+turn term ``estimator.headingvar`` puts into ``track_var``; one gamma per stretch, each from that
+prior)
+
+and solves for x = (delta_0, beta, gamma, s) from the horizontal misclosure
 ``e = (m_a + sum dr_i) - m_b`` (the estimated increments dr_i laid out from the surveyed m_a):
 ``sum_i [delta(t_i) z x dr_i + s dr_i] = e``, with Gaussian priors on x (the filter's heading
-sigma at t_a, the z-gyro bias sigma, the odometer scale sigma) and the survey sigmas, iterated to
+sigma at t_a, the z-gyro bias sigma and random walks, gamma Theta Theta^T sigma^2, the odometer scale
+sigma) and the survey sigmas, iterated to
 the exact rotation. Corrected increments are ``(1 - s) R(-delta(t_i)) dr_i``; heading, velocity and
 the attitude quaternion are rotated by the same angle; height misclosure is spread linearly in
 distance. The part before the first fix is translated onto it; after the last fix the last
 stretch's correction continues (rotation held at its end value). Horizontal standard deviations:
 the posterior of the same Gaussian model (the corrected track laid out from the previous fix, given
-the misclosure) plus that fix's survey sigma, on top of what the filter/smoother's sigma holds
+the misclosure, less the part of that fix's survey error the fit cancels downstream) plus that
+fix's survey sigma, on top of what the filter/smoother's sigma holds
 besides its heading and odometer-scale part (``track_var``); the others are the filter/smoother's.
 
 Pure numpy; frames as in docs/conventions.md (ENU, heading clockwise from north, scalar-last
