@@ -413,12 +413,14 @@ def estimate(logs, init, config: EstimatorConfig | None = None, *, unaided: bool
     if cfg.marker_adjust and cfg.use_markers and mk is not None and len(mk["time_s"]):
         from .markeradjust import adjust_to_fixes
         nm = cfg.noise
+        # the closure's gamma prior: the noise model's gyro scale factor + misalignment, else the log's
+        # datasheet's (a noise file that leaves the term out does not make the gyro perfect)
+        sg = nm.gyro_scale_misalignment or (0.0 if ds is None else ds.gyro["scale_factor_ppm"] * 1e-6
+                                            + ds.gyro["misalignment_mrad"] * 1e-3)
         table = adjust_to_fixes(table, mk, gyro_bias_sigma_radps=nm.gyro_bias_sigma_radps,
                                 gyro_bias_rw_radps_rts=nm.gyro_bias_rw_radps_rts,
                                 gyro_arw_radps_rthz=nm.gyro_arw_radps_rthz, odo_scale_sigma=nm.odo_scale_sigma,
-                                # the datasheet's gyro scale factor + misalignment (the constant that
-                                # track_var's turn term holds): the prior of the closure's gamma Theta
-                                gyro_scale_sigma=nm.gyro_scale_misalignment,
+                                gyro_scale_sigma=sg,
                                 track_var=None if cfg.combine_reverse else fw.get("track_var"))
         notes.append(f"closure-adjusted to {len(mk['time_s'])} surveyed fixes (estimator.markeradjust)")
     np.sqrt(fw["dP"], out=fw["dP"])          # states["sigma"], in place (memory)
