@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from navcore import geodesy as geo
+from _lines import analytic_line, position_errors
 
 ROOT = Path(__file__).resolve().parents[1]
 D = np.deg2rad
@@ -20,27 +20,15 @@ D = np.deg2rad
 def _line(lat_deg: float):
     """0.3 m ID: straights of 60-150 m, field bends of 6-7 deg at 25-30D, elbows of 45-90 deg at 3-5D,
     launched at heading 37 deg, 1.5 m/s, 10 s static."""
-    from sensors.trajectory import TrajectorySpec, analytic_truth, hbend, straight, vbend
+    from sensors.trajectory import hbend, straight, vbend
     d_m = 0.3
     segs = (straight(80.0), hbend(D(7.0), 30 * d_m * D(7.0)), straight(150.0), vbend(D(-6.0), 25 * d_m * D(6.0)),
             straight(60.0), hbend(D(-90.0), 3 * d_m * D(90.0)), straight(120.0), vbend(D(6.0), 25 * d_m * D(6.0)),
             straight(90.0), hbend(D(45.0), 5 * d_m * D(45.0)), straight(100.0))
-    spec = TrajectorySpec(segments=segs, lat0_rad=D(lat_deg), lon0_rad=D(5.0), h0_m=10.0, heading0_rad=D(37.0),
-                          speed_mps=1.5, accel_time_s=3.0, static_s=10.0, static_end_s=2.0)
-    return analytic_truth(spec)
+    return analytic_line(segs, lat_deg=lat_deg, heading_deg=37.0, speed_mps=1.5)
 
 
-def _errors(tab, truth):
-    tt = truth["time_s"]
-    la, lo, hh = (np.interp(tab["time_s"], tt, truth[c]) for c in ("lat_rad", "lon_rad", "height_m"))
-    m, n = geo.radii(la)
-    de = (tab["lon_rad"] - lo) * (n + hh) * np.cos(la)
-    dn = (tab["lat_rad"] - la) * (m + hh)
-    du = tab["height_m"] - hh
-    out = {"h": float(np.sqrt(np.mean(de ** 2 + dn ** 2))), "v": float(np.sqrt(np.mean(du ** 2)))}
-    if "sigma_e_m" in tab:
-        out["nees"] = float(np.sqrt(np.mean(((de / tab["sigma_e_m"]) ** 2 + (dn / tab["sigma_n_m"]) ** 2) / 2)))
-    return out
+_errors = position_errors
 
 
 @pytest.mark.parametrize("lat_deg", [52.1, 41.7])

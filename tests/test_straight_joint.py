@@ -4,30 +4,23 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from navcore import geodesy as geo
+from _lines import analytic_line, position_errors
 
 D = np.deg2rad
 
 
 def _line():
-    """0.3 m ID, straights of 60-200 m with two field bends and a 90 deg elbow, 1.2 m/s, 10 s static."""
-    from sensors.trajectory import TrajectorySpec, analytic_truth, hbend, straight, vbend
+    """0.3 m ID, straights of 120-200 m with two field bends and a 90 deg elbow, 1.2 m/s, 10 s static."""
+    from sensors.trajectory import hbend, straight, vbend
     d_m = 0.3
     segs = (straight(150.0), hbend(D(7.0), 30 * d_m * D(7.0)), straight(200.0), vbend(D(-6.0), 25 * d_m * D(6.0)),
             straight(120.0), hbend(D(-90.0), 3 * d_m * D(90.0)), straight(180.0))
-    spec = TrajectorySpec(segments=segs, lat0_rad=D(48.0), lon0_rad=D(5.0), h0_m=10.0, heading0_rad=D(115.0),
-                          speed_mps=1.2, accel_time_s=3.0, static_s=10.0, static_end_s=2.0)
-    return analytic_truth(spec)
+    return analytic_line(segs, lat_deg=48.0, heading_deg=115.0, speed_mps=1.2)
 
 
 def _h_rms(tab, truth):
-    tt = truth["time_s"]
-    la, lo, hh = (np.interp(tab["time_s"], tt, truth[c]) for c in ("lat_rad", "lon_rad", "height_m"))
-    m, n = geo.radii(la)
-    de = (tab["lon_rad"] - lo) * (n + hh) * np.cos(la)
-    dn = (tab["lat_rad"] - la) * (m + hh)
-    return float(np.sqrt(np.mean(de ** 2 + dn ** 2))), float(np.sqrt(np.mean(
-        ((de / tab["sigma_e_m"]) ** 2 + (dn / tab["sigma_n_m"]) ** 2) / 2)))
+    e = position_errors(tab, truth)
+    return e["h"], e["nees"]
 
 
 @pytest.fixture(scope="module")
