@@ -1000,14 +1000,17 @@ def mark_readmitted(w, out, ep, m):
 
 @jit
 def rejection_timers(w, out, ep):
-    """Per slot: seconds of continuous rejection (reset when the slot is used)."""
+    """Per slot: a leaky count of rejected seconds: + dt when rejected, - dt (not below 0) when used, so
+    it passes gate_max_reject_s after that long of continuous rejection, and also when most rows are
+    rejected for longer (a rejection fraction p climbs at (2p - 1) dt; the filter that lost its velocity on
+    bends-v1's 45 deg grade had 60-100 % of its NHC rows rejected for 15 s, never 3 s in a row)."""
     out_flag = out.flag
     w_rej_s = w.rej_s
     w_sum_dt = w.sum_dt
     for sl in range(w_rej_s.shape[0]):
         f = out_flag[ep, sl]
         if f == 1 or f == 3:
-            w_rej_s[sl] = 0.0
+            w_rej_s[sl] = max(0.0, w_rej_s[sl] - w_sum_dt[0])
         elif f == 2:
             w_rej_s[sl] += w_sum_dt[0]
 

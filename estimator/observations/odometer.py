@@ -97,7 +97,18 @@ def after_update(ep, w, out, par, slot0, mem0):
     if f == 2:
         w.mem[mem0 + MEM_REJECTED_S] += w.sum_dt[0]
     elif f == 1:
-        w.mem[mem0 + MEM_REJECTED_S] = 0.0
+        # a used row resets the count, unless another observation is in a rejection spell too (the filter,
+        # not the wheel, is then the suspect): then it only leaks, as stages.rejection_timers, so a wheel
+        # rejected most of the time while the NHC is also rejected is re-admitted (bends-v1's 45 deg drop);
+        # a slipping wheel alone keeps the reset (hilly-10km's friction zones are not followed)
+        others = False
+        for sl in range(w.rej_s.shape[0]):
+            if sl != slot0 and w.rej_s[sl] > 0.0:
+                others = True
+        if others:
+            w.mem[mem0 + MEM_REJECTED_S] = max(0.0, w.mem[mem0 + MEM_REJECTED_S] - w.sum_dt[0])
+        else:
+            w.mem[mem0 + MEM_REJECTED_S] = 0.0
 
 
 OBSERVATION = Observation(
