@@ -560,17 +560,11 @@ def _body_x_track(imu_t, dtheta, k0, k1, sol):
     c_nb = dcm_from_quat(q / np.linalg.norm(q, axis=1, keepdims=True))
     lat = np.interp(tk[1:], ts, np.asarray(sol["lat_rad"], float))
     dth -= np.einsum("kji,kj->ki", c_nb, geo.earth_rate_n(lat)) * dt
-    ang = np.linalg.norm(dth, axis=1)
-    ax = dth / np.maximum(ang, 1e-300)[:, None]
-    s_, c_ = np.sin(ang)[:, None, None], (1 - np.cos(ang))[:, None, None]
-    kx = np.zeros((len(ang), 3, 3))
-    kx[:, 0, 1], kx[:, 0, 2], kx[:, 1, 2] = -ax[:, 2], ax[:, 1], -ax[:, 0]
-    kx[:, 1, 0], kx[:, 2, 0], kx[:, 2, 1] = ax[:, 2], -ax[:, 1], ax[:, 0]
-    inc = np.eye(3) + s_ * kx + c_ * (kx @ kx)
+    inc = _rodrigues(dth)
     r = np.eye(3)
     out = np.empty((len(tk), 3))
     out[0] = (1.0, 0.0, 0.0)
-    for i in range(len(ang)):
+    for i in range(len(inc)):
         r = r @ inc[i]
         out[i + 1] = r[:, 0]
     return out

@@ -22,7 +22,7 @@ from navcore.jit import jit
 
 OdometerPar = namedtuple("OdometerPar", "var gate_lo gate_hi max_reject_s readmit_inflation lever_y lever_z")
 
-MEM_REJECTED_S = 0       # w.mem[mem0]: seconds of continuous rejection
+MEM_REJECTED_S = 0       # w.mem[mem0]: seconds of rejection (reset when used; leaky while another observation is rejected)
 
 
 def prepare(logs, ctx):
