@@ -95,19 +95,46 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-__all__ = ["NoiseTuningEnv", "DEFAULT_PARAMS", "GROUPS", "OBS_NAMES", "noise_from_action", "action_from_noise"]
+__all__ = ["NoiseTuningEnv", "DEFAULT_PARAMS", "GROUPS", "OBS_NAMES", "GATE_PARAMS", "noise_from_action",
+           "gates_from_action", "action_from_noise", "tunable_params", "horizontal_consistency"]
 
 def _tunable():
-    """(observation groups with tunable noise, their NoiseModel fields), from the registry."""
+    """(observation groups with tunable noise in v0, their NoiseModel fields), from the registry."""
     from estimator.observations import registry
-    obs = [o for o in registry() if o.tunable]
+    obs = [o for o in registry() if o.tunable and o.name in _V0_GROUPS]
     return tuple(o.name for o in obs), tuple(f for o in obs for f in o.tunable)
 
 
+_V0_GROUPS = ("odometer", "nhc", "pendulum")   # the observation statistics of v0's observation space
 _IMU_PARAMS = ("gyro_arw_radps_rthz", "accel_vrw_mps2_rthz", "gyro_bias_sigma_radps", "gyro_bias_rw_radps_rts",
                "accel_bias_sigma_mps2")
-GROUPS, _OBS_PARAMS = _tunable()          # today: odometer, nhc, pendulum
+GROUPS, _OBS_PARAMS = _tunable()          # odometer, nhc, pendulum
 DEFAULT_PARAMS = _IMU_PARAMS + _OBS_PARAMS
+# gates a tuner may set too (EstimatorConfig fields, not NoiseModel ones): the multiplier range of a
+# gate is 10**(+-GATE_LOG10_RANGE) whatever log10_range is (a gate of 4 sigma spans 1.3 .. 12 sigma)
+GATE_PARAMS = ("odo_gate_sigma", "gate_sigma")
+GATE_LOG10_RANGE = math.log10(3.0)
+
+
+def tunable_params(cfg=None, gates: bool = True) -> tuple:
+    """Every parameter a tuner should search for the estimator configuration ``cfg``
+    (estimator.config.EstimatorConfig; None: the defaults): the IMU terms, the ``tunable`` noise
+    fields of each observation that ``cfg`` switches on (so the straight-joint constraint's joint
+    axis and dogleg noise only when ``use_straight_joint``), and with ``gates`` the GATE_PARAMS."""
+    from estimator.config import EstimatorConfig
+    from estimator.observations import registry
+    cfg = cfg or EstimatorConfig()
+    out = list(_IMU_PARAMS)
+    for o in registry():
+        if o.tunable and o.enabled(cfg):
+            out += [f for f in o.tunable if f not in out]
+    if gates:
+        out += list(GATE_PARAMS)
+    return tuple(out)
+
+
+def _param_range(p, log10_range):
+    return min(float(log10_range), GATE_LOG10_RANGE) if p in GATE_PARAMS else float(log10_range)
 
 
 def _group_cols():
@@ -127,17 +154,37 @@ OBS_NAMES = _obs_names(DEFAULT_PARAMS)
 
 
 def noise_from_action(base, action, params=DEFAULT_PARAMS, log10_range: float = 2.0):
-    """The NoiseModel with ``params[i] = base.params[i] * 10**(log10_range * clip(action[i], -1, 1))``."""
+    """The NoiseModel with ``params[i] = base.params[i] * 10**(log10_range * clip(action[i], -1, 1))``
+    (gate parameters among ``params`` are skipped: ``gates_from_action``)."""
     a = np.clip(np.asarray(action, dtype=float).reshape(-1), -1.0, 1.0)
     if len(a) != len(params):
         raise ValueError(f"action has {len(a)} components, expected {len(params)}")
-    kw = {p: getattr(base, p) * 10.0 ** (log10_range * float(x)) for p, x in zip(params, a)}
+    kw = {p: getattr(base, p) * 10.0 ** (log10_range * float(x)) for p, x in zip(params, a) if p not in GATE_PARAMS}
     return dataclasses.replace(base, **kw)
 
 
+def gates_from_action(cfg, action, params=DEFAULT_PARAMS, log10_range: float = 2.0) -> dict:
+    """EstimatorConfig gate overrides of ``action``: ``{gate: cfg.gate * 10**(range * a)}`` for the
+    GATE_PARAMS among ``params`` (range ``min(log10_range, GATE_LOG10_RANGE)``)."""
+    a = np.clip(np.asarray(action, dtype=float).reshape(-1), -1.0, 1.0)
+    return {p: float(getattr(cfg, p)) * 10.0 ** (_param_range(p, log10_range) * float(x))
+            for p, x in zip(params, a) if p in GATE_PARAMS}
+
+
 def action_from_noise(base, noise, params=DEFAULT_PARAMS, log10_range: float = 2.0) -> np.ndarray:
-    """Inverse of ``noise_from_action`` (unclipped)."""
-    return np.array([math.log10(getattr(noise, p) / getattr(base, p)) / log10_range for p in params])
+    """Inverse of ``noise_from_action`` (unclipped; gate parameters give 0)."""
+    return np.array([0.0 if p in GATE_PARAMS else math.log10(getattr(noise, p) / getattr(base, p)) / log10_range
+                     for p in params])
+
+
+def horizontal_consistency(err_e, err_n, sig_e, sig_n) -> float:
+    """RMS of the normalised horizontal position error: sqrt(mean((de^2 + dn^2) / (se^2 + sn^2))).
+    1 for a consistent filter (the expected value of a 2-D Gaussian error's squared norm over its
+    variance trace is 1); > 1 overconfident, < 1 conservative. NaN when nothing is finite."""
+    v = np.asarray(sig_e, float) ** 2 + np.asarray(sig_n, float) ** 2
+    e2 = np.asarray(err_e, float) ** 2 + np.asarray(err_n, float) ** 2
+    ok = np.isfinite(e2) & np.isfinite(v) & (v > 0)
+    return float(np.sqrt(np.mean(e2[ok] / v[ok]))) if ok.any() else float("nan")
 
 
 def _as_noise(base):
@@ -191,11 +238,21 @@ class _Run:
         self.speed = sp
         self.curv = np.where(sp > 0.05, w / np.maximum(sp, 0.05), 0.0)
 
-    def horizontal_error(self, lat, lon, j0, j1):
+    def horizontal_error(self, lat, lon, j0, j1, components: bool = False):
         de = (lon - self.lon_t[j0:j1]) * self.n_h_cos[j0:j1]
         dn = (lat - self.lat_t[j0:j1]) * self.m_h[j0:j1]
-        e = np.hypot(de, dn)
-        return e[self.truth_ok[j0:j1]]
+        ok = self.truth_ok[j0:j1]
+        if components:
+            return de[ok], dn[ok]
+        return np.hypot(de, dn)[ok]
+
+    def horizontal_sigma(self, var_lat, var_lon, j0, j1):
+        """(sigma east, sigma north) [m] at epochs j0..j1-1 inside the truth from the filter's latitude /
+        longitude variances [rad^2] (state order of estimator.errormodel: ..., dlat 6, dlon 7, ...)."""
+        ok = self.truth_ok[j0:j1]
+        se = np.sqrt(np.maximum(var_lon, 0.0)) * self.n_h_cos[j0:j1]
+        sn = np.sqrt(np.maximum(var_lat, 0.0)) * self.m_h[j0:j1]
+        return se[ok], sn[ok]
 
 
 def _segments(n_ep, seg_ep):
@@ -214,7 +271,7 @@ class NoiseTuningEnv(gym.Env):
     def __init__(self, scenarios=("gym-bends-1mps-v1",), seeds=(1, 2, 3, 4), params=DEFAULT_PARAMS,
                  log10_range: float = 2.0, base_noise=None, segment_s: float | None = 60.0, estimator=None,
                  penalty_weight: float = 1.0, nis_tolerance: float = 3.0, family_seed: int = 1, cache_dir=None,
-                 render_mode=None):
+                 render_mode=None, consistency_band=None, consistency_weight: float = 2.0):
         from estimator.config import NoiseModel
         from navcore.errors import InputError
         from scenarios.estimator_cfg import config_from_dict
@@ -228,7 +285,7 @@ class NoiseTuningEnv(gym.Env):
         if not self.seeds:
             raise InputError("no run seeds given", field="seeds")
         self.params = tuple(params)
-        known = {f.name for f in dataclasses.fields(NoiseModel)}
+        known = {f.name for f in dataclasses.fields(NoiseModel)} | set(GATE_PARAMS)
         for p in self.params:
             if p not in known:
                 raise InputError(f"unknown noise parameter (expected one of: {', '.join(sorted(known))})",
@@ -244,6 +301,13 @@ class NoiseTuningEnv(gym.Env):
         # the noise model is the action: never replaced by the log's datasheet rule
         self.cfg = config_from_dict(dict(estimator or {}), where="estimator").replace(auto_noise=False)
         self.penalty_weight, self.nis_tolerance = float(penalty_weight), float(nis_tolerance)
+        if consistency_band is not None:
+            lo, hi = (float(x) for x in consistency_band)
+            if not (0 < lo < hi and math.isfinite(hi)):
+                raise InputError(f"expected (low, high) with 0 < low < high, got {consistency_band!r}",
+                                 field="consistency_band")
+            consistency_band = (lo, hi)
+        self.consistency_band, self.consistency_weight = consistency_band, float(consistency_weight)
         self.cache_dir = None if cache_dir is None else Path(cache_dir)
         d = len(self.params)
         self.action_space = spaces.Box(-1.0, 1.0, (d,), np.float32)
@@ -263,7 +327,7 @@ class NoiseTuningEnv(gym.Env):
         if key not in self._runs:
             from scenarios.runs import load_run_logs
             logs, truth = load_run_logs(self.sources[key[0]], key[1], self.cache_dir)
-            self._runs[key] = _Run(logs, truth, self.cfg, (self.sources[key[0]].ref, key[1]))
+            self._runs[key] = _Run(logs, truth, self.cfg, (self.sources[key[0]].label, key[1]))
         return self._runs[key]
 
     def base_noise(self, run: _Run | None = None):
@@ -293,6 +357,7 @@ class NoiseTuningEnv(gym.Env):
         self._prev_action = np.zeros(len(self.params))
         self._last_stats = np.zeros(3 * len(GROUPS))
         self._fixed_noise = options.get("noise")
+        self._fixed_gates = dict(options.get("gates") or {})
         return self._observation(), {"run": list(r.label), "n_segments": len(self._seg)}
 
     def _observation(self):
@@ -319,15 +384,22 @@ class NoiseTuningEnv(gym.Env):
         r = self._run
         if self._fixed_noise is not None:
             noise = _as_noise(self._fixed_noise)
+            gates = self._fixed_gates
         else:
             noise = noise_from_action(self.base_noise(r), a, self.params, self.log10_range)
-        cfg = self.cfg.replace(noise=noise)
+            gates = gates_from_action(self.cfg, a, self.params, self.log10_range)
+        cfg = self.cfg.replace(noise=noise, **gates)
         j0, j1 = self._seg[self._k]
         if self.segment_s is None:
-            lat, lon, nrm, flag, finite = self._whole_run(r, cfg)
+            lat, lon, nrm, flag, finite, var = self._whole_run(r, cfg)
         else:
-            lat, lon, nrm, flag, finite = self._segment(r, cfg, j0, j1)
+            lat, lon, nrm, flag, finite, var = self._segment(r, cfg, j0, j1)
         e = r.horizontal_error(lat, lon, j0, j1 + 1) if finite else np.zeros(0)
+        cons = float("nan")
+        if finite and e.size:
+            de, dn = r.horizontal_error(lat, lon, j0, j1 + 1, components=True)
+            se, sn = r.horizontal_sigma(var[:, 0], var[:, 1], j0, j1 + 1)
+            cons = horizontal_consistency(de, dn, se, sn)
         diverged = (not finite) or (e.size > 0 and not np.all(np.isfinite(e)))
         if diverged or e.size == 0:
             rms = mx = fin = DIVERGED_RMS_M if diverged else float("nan")
@@ -337,16 +409,22 @@ class NoiseTuningEnv(gym.Env):
         pen = self.penalty_weight * max(0.0, abs(math.log(nis)) - math.log(self.nis_tolerance)) \
             if nis > 0 and math.isfinite(nis) else 0.0
         rr = rms if math.isfinite(rms) else DIVERGED_RMS_M
-        reward = -math.log(max(rr, 1e-3)) - pen
+        pen_c = 0.0
+        if self.consistency_band is not None:
+            lo, hi = self.consistency_band
+            c = cons if math.isfinite(cons) else 1e3
+            pen_c = self.consistency_weight * (max(0.0, math.log(c / hi)) + max(0.0, math.log(lo / max(c, 1e-12))))
+        reward = -math.log(max(rr, 1e-3)) - pen - pen_c
         self._k += 1
         self._prev_action = a
         self._last_stats = stats
         terminated = diverged or self._k >= len(self._seg)
         info = {"horizontal_rms_m": rms, "horizontal_max_m": mx, "horizontal_final_m": fin, "nis": nis,
-                "nis_groups": nis_g, "penalty": pen, "diverged": bool(diverged),
+                "nis_groups": nis_g, "penalty": pen, "consistency": cons, "consistency_penalty": pen_c,
+                "diverged": bool(diverged), "gates": {k: float(getattr(cfg, k)) for k in GATE_PARAMS},
                 "multipliers": {p: float(10.0 ** (self.log10_range * x)) for p, x in zip(self.params, a)},
                 "noise": noise.to_dict(), "run": list(r.label), "segment": self._k - 1,
-                "t_span_s": [float(r.t_ep[j0]), float(r.t_ep[j1])]}
+                "t_span_s": [float(r.t_ep[j0]), float(r.t_ep[j1])], "n_epochs": int(e.size)}
         return self._observation(), float(reward), bool(terminated), False, info
 
     # ------------------------------------------------------------------ estimator calls
@@ -374,11 +452,15 @@ class NoiseTuningEnv(gym.Env):
                 flag[rows[ok], c] = f[ok, c_i]
         lat, lon = np.asarray(tab["lat_rad"]), np.asarray(tab["lon_rad"])
         finite = bool(np.all(np.isfinite(lat)) and np.all(np.isfinite(lon)))
+        # the table's sigmas back to latitude / longitude variances on the same radii as the errors
+        sn, se = np.asarray(tab["sigma_n_m"], float), np.asarray(tab["sigma_e_m"], float)
         # the solution is at the filter epochs of the run, the same grid as r.t_ep
         if n != r.n_ep:
             lat = np.interp(r.t_ep, tab["time_s"], lat)
             lon = np.interp(r.t_ep, tab["time_s"], lon)
-        return lat, lon, nrm, flag, finite
+            sn, se = np.interp(r.t_ep, tab["time_s"], sn), np.interp(r.t_ep, tab["time_s"], se)
+        var = np.stack([(sn / r.m_h) ** 2, (se / r.n_h_cos) ** 2], 1)
+        return lat, lon, nrm, flag, finite, var
 
     def _segment(self, r, cfg, j0, j1):
         from estimator.runner import initial_covariance
@@ -401,7 +483,7 @@ class NoiseTuningEnv(gym.Env):
         P_last = out["P_end"]
         finite = bool(np.all(np.isfinite(nav)) and np.all(np.isfinite(P_last)))
         self._state = (nav[-1, 0:4].copy(), nav[-1, 4:7].copy(), nav[-1, 7:10].copy(), b[-1].copy(), P_last)
-        return nav[:, 7], nav[:, 8], out["nrm"], out["flag"], finite
+        return nav[:, 7], nav[:, 8], out["nrm"], out["flag"], finite, np.asarray(out["dP"])[:, 6:8]
 
     def _innovation_stats(self, nrm, flag):
         stats, num, den, per = [], 0.0, 0, {}

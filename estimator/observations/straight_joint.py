@@ -60,7 +60,7 @@ from navcore.nbgeo import earth_rate_nb
 from ._util import add_row, get
 from .base import Observation
 
-JointPar = namedtuple("JointPar", "arw2 axis2 gate")
+JointPar = namedtuple("JointPar", "arw2 axis2 dog2 gate")
 
 JOINT_MARGIN_S = 0.3       # trimmed at each end of a gap between transients (bounce decay ~0.1 s, x3)
 JOINT_MAX_S = 30.0         # longest window
@@ -152,16 +152,18 @@ def _window_rates(imu, t, s, e):
 
 def prepare(logs, ctx):
     """Per epoch: mean measured y, z rate over the window ending at that epoch (n_ep, 2), the window's
-    length T (0: no window ends here), the Earth-rate sign (+1; -1 in the reversed run) and the
-    g-sensitivity variance of the window."""
+    length T (0: no window ends here), the Earth-rate sign (+1; -1 in the reversed run), the
+    g-sensitivity variance of the window and its dogleg count over T^2 (times joint_dogleg_rad^2 at
+    ``params`` time, so a tuner's dogleg noise reaches the rows without preparing them again)."""
     n_ep = ctx.n_ep
     mean = np.zeros((n_ep, 2))
     T = np.zeros(n_ep)
     sign = np.ones(n_ep)
     extra = np.zeros(n_ep)
+    ndog = np.zeros(n_ep)
     imu = get(logs, "imu")
     if imu is None or n_ep < 2:
-        return mean, T, sign, extra
+        return mean, T, sign, extra, ndog
     t = np.asarray(ctx.t, float)
     t_ep = ctx.t_ep
     s, e = joint_windows(logs, t, ctx.cfg)
@@ -171,7 +173,7 @@ def prepare(logs, ctx):
         sig = np.sqrt(nm.gyro_arw_radps_rthz ** 2 / Tw + 2.0 * nm.joint_axis_rad ** 2 / (Tw * Tw))
         s, e, nw = joint_spans(logs, s, e, ctx.cfg, _window_rates(imu, t, s, e), sig)
     if len(s) == 0:
-        return mean, T, sign, extra
+        return mean, T, sign, extra, ndog
     # snap to epochs: the window ends at the last epoch inside it and starts at the first one
     j1 = np.searchsorted(t_ep, e, side="right") - 1
     j0 = np.searchsorted(t_ep, s, side="left")
@@ -182,7 +184,7 @@ def prepare(logs, ctx):
         th = np.concatenate([[0.0], np.cumsum(np.asarray(imu[f"dtheta_{a}_rad"], float)[1:])])  # theta(t_k)
         mean[j1, c] = (th[idx[j1]] - th[idx[j0]]) / (t[idx[j1]] - t[idx[j0]])
     T[j1] = t[idx[j1]] - t[idx[j0]]
-    extra[j1] = nw * ctx.cfg.noise.joint_dogleg_rad ** 2 / (T[j1] * T[j1])     # the doglegs inside a span
+    ndog[j1] = nw / (T[j1] * T[j1])                  # the doglegs inside a span (x joint_dogleg_rad^2)
     kg = _g_sensitivity(logs)
     if kg > 0:
         dtk = np.diff(t, prepend=t[0])
@@ -196,7 +198,7 @@ def prepare(logs, ctx):
             fw[:, c] = (cv[idx[j1]] - cv[idx[j0]]) / (t[idx[j1]] - t[idx[j0]])
         f_run = np.median(f_all, axis=0)
         extra[j1] += (kg * np.linalg.norm(fw - f_run, axis=1)) ** 2
-    return np.ascontiguousarray(mean), T, sign, extra
+    return np.ascontiguousarray(mean), T, sign, extra, ndog
 
 
 def _g_sensitivity(logs) -> float:
@@ -212,12 +214,12 @@ def _g_sensitivity(logs) -> float:
 
 def params(cfg, ctx):
     nm = cfg.noise
-    return JointPar(nm.gyro_arw_radps_rthz ** 2, nm.joint_axis_rad ** 2, cfg.gate_sigma)
+    return JointPar(nm.gyro_arw_radps_rthz ** 2, nm.joint_axis_rad ** 2, nm.joint_dogleg_rad ** 2, cfg.gate_sigma)
 
 
 @jit
 def candidates(ep, w, data, par, slot0, aux0, mem0, m):
-    mean, T, sign, extra = data
+    mean, T, sign, extra, ndog = data
     Tw = T[ep]
     if Tw <= 0.0:
         return m
@@ -226,7 +228,7 @@ def candidates(ep, w, data, par, slot0, aux0, mem0, m):
     wn, wu = earth_rate_nb(lat)                      # omega_ie^n = (0, cos lat, sin lat) Omega (ENU)
     we_n = wn * sign[ep]
     we_u = wu * sign[ep]
-    r = par.arw2 / Tw + 2.0 * par.axis2 / (Tw * Tw) + extra[ep]
+    r = par.arw2 / Tw + 2.0 * par.axis2 / (Tw * Tw) + par.dog2 * ndog[ep] + extra[ep]
     for i in range(2):
         b = i + 1                                    # body y, z
         earth = C[1, b] * we_n + C[2, b] * we_u      # (C_bn omega_ie^n)_b
@@ -251,10 +253,12 @@ def jacobian(w, slot0, aux0):
 OBSERVATION = Observation(
     name="straight_joint", slots=("joint_wy", "joint_wz"), use_field="use_straight_joint",
     prepare=prepare, params=params, candidates=candidates, predict=predict, jacobian=jacobian,
-    reverse=("instant", "instant", "instant", "instant"), reverse_sign=(-1.0, 1.0, -1.0, 1.0),
+    reverse=("instant", "instant", "instant", "instant", "instant"), reverse_sign=(-1.0, 1.0, -1.0, 1.0, 1.0),
     gate_is_classifier=True, releases_consider=True, suppresses=("zupt", "joint_length", "odometer", "nhc", "pendulum"),
-    # not tunable in pigtwin/NoiseTuning-v0 (its action space is the released one); issue 18 adds it
-    noise_fields=("gyro_arw_radps_rthz", "joint_axis_rad"), tunable=(),
+    # tunable by the issue-18 study (scenarios.gym_env.tunable_params); NoiseTuning-v0's DEFAULT_PARAMS
+    # and observation statistics stay the released odometer / NHC / pendulum ones
+    noise_fields=("gyro_arw_radps_rthz", "joint_axis_rad", "joint_dogleg_rad"),
+    tunable=("joint_axis_rad", "joint_dogleg_rad"),
     config_fields=("gate_sigma", "joint_min_m"),
     log_columns={"imu": ("time_s", "dtheta_y_rad", "dtheta_z_rad", "dvel_y_mps", "dvel_z_mps"),
                  "odometer": ("time_s", "odo_distance_m")},
