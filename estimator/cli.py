@@ -112,6 +112,14 @@ def _noise(path):
     return NoiseModel.from_file(path)
 
 
+def _noise_gates(path) -> dict:
+    """The optional ``estimator:`` section of a noise file (``pigtwin tune``'s tuned files): gate settings."""
+    if path is None:
+        return {}
+    from .config import gates_from_noise_file
+    return gates_from_noise_file(path)
+
+
 def _check_finite(table: dict, what: str) -> None:
     import numpy as np
 
@@ -280,6 +288,7 @@ def run(args) -> int:
         if noise is not None:
             kw["noise"] = noise
             kw["auto_noise"] = False
+            kw.update(_noise_gates(args.noise))
         cfg = EstimatorConfig(**kw)
         if getattr(args, "joint_dogleg_deg", None) is not None:     # a construction record, kept by the datasheet rule
             import dataclasses

@@ -357,3 +357,34 @@ class EstimatorConfig:
 
     def replace(self, **kw) -> "EstimatorConfig":
         return dataclasses.replace(self, **kw)
+
+
+NOISE_FILE_GATES = ("odo_gate_sigma", "odo_gate_slip_sigma", "gate_sigma")
+
+
+def gates_from_noise_file(path) -> dict:
+    """Gate settings of a noise file's optional ``estimator:`` section (what ``pigtwin tune`` writes beside
+    the ``noise:`` mapping): {EstimatorConfig gate field: value}; only NOISE_FILE_GATES, each > 0."""
+    from navcore.yamlio import read_yaml_file
+    path = Path(path)
+    if path.suffix.lower() == ".json":
+        try:
+            d = json.loads(path.read_text())
+        except (OSError, ValueError) as e:
+            raise InputError(f"not valid JSON ({type(e).__name__})", path=path) from None
+    else:
+        d = read_yaml_file(path, "noise file")
+    sec = (d or {}).get("estimator") if isinstance(d, dict) and isinstance(d.get("noise"), dict) else None
+    if sec is None:
+        return {}
+    if not isinstance(sec, dict):
+        raise InputError("expected a mapping of gate settings", path=path, field="estimator")
+    out = {}
+    for k, v in sec.items():
+        if k not in NOISE_FILE_GATES:
+            raise InputError(f"unknown gate (expected one of: {', '.join(NOISE_FILE_GATES)})", path=path,
+                             field=f"estimator.{k}")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (v > 0 and math.isfinite(v)):
+            raise InputError(f"expected a positive number of sigmas, got {v!r}", path=path, field=f"estimator.{k}")
+        out[k] = float(v)
+    return out

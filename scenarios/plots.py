@@ -262,3 +262,44 @@ def plot_bends(path, true_bends: dict, found: dict | None, curvature: dict | Non
     ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=4, frameon=False)
     ax.set_title("Bends: detected (orange, estimated angle) vs labelled (grey, angle on top) in degrees", pad=14)
     return _save(fig, path)
+
+
+def plot_tuning_heldout(path, report: dict):
+    """Issue 18's study plot: held-out horizontal RMS error (log scale) and err/sigma per run, one column
+    per IMU grade, one row pair per estimator configuration; hand-made vs tuned vs adaptive."""
+    plt = _plt()
+    ests = list(report["estimators"])
+    grades = list(report["estimators"][ests[0]]["grades"])
+    ad = report.get("adaptive") or {}
+    fig, axes = plt.subplots(2 * len(ests), len(grades), figsize=(6.5 * len(grades), 3.2 * 2 * len(ests)),
+                             squeeze=False)
+    for ei, en in enumerate(ests):
+        for gi, gn in enumerate(grades):
+            ho = report["estimators"][en]["grades"][gn]["holdout"]
+            labels = [f"{r['run'][0].split('[')[0].replace('-family', '').replace('-v1', '').replace('-v3', '')} "
+                      f"#{r['run'][1]}{'*' if v is False else ''}" for r, v in zip(ho["handmade"], ho["valid"])]
+            x = np.arange(len(labels))
+            series = [("hand-made", ho["handmade"], "o", "#7f7f7f"), ("tuned", ho["tuned"], "s", "#1f77b4")]
+            if "grades" in ad and ad.get("estimator") == en:
+                series.append(("adaptive (PPO)", ad["grades"][gn]["adaptive"], "^", "#d62728"))
+            ax, axc = axes[2 * ei, gi], axes[2 * ei + 1, gi]
+            for k, (name, rows, mk, col) in enumerate(series):
+                dx = (k - (len(series) - 1) / 2) * 0.18
+                ax.semilogy(x + dx, [r["horizontal_rms_m"] for r in rows], mk, color=col, label=name, ms=6)
+                axc.semilogy(x + dx, [r["consistency"] for r in rows], mk, color=col, ms=6)
+            lo, hi = report["criterion"]["consistency_band"]
+            axc.axhspan(lo, hi, color="#2ca02c", alpha=0.12, label=f"criterion band [{lo}, {hi}]")
+            axc.axhline(1.0, color="k", lw=0.6)
+            ax.set_title(f"{gn}, estimator '{en}': held-out horizontal RMS")
+            ax.set_ylabel("horizontal RMS [m]")
+            axc.set_ylabel("err / sigma RMS")
+            for a_ in (ax, axc):
+                a_.set_xticks(x)
+                a_.set_xticklabels(labels, rotation=35, ha="right", fontsize=7)
+                a_.grid(True, which="both", alpha=0.3)
+            ax.legend(fontsize=8)
+            axc.legend(fontsize=7, loc="upper right")
+    fig.text(0.01, 0.003, "* run invalid for its IMU (a logged sample held at the range limit; scenarios.tune."
+             "SATURATION_RULE)", fontsize=7)
+    fig.tight_layout(rect=(0, 0.015, 1, 1))
+    return _save(fig, Path(path))

@@ -13,6 +13,10 @@ The held-out table flags runs that are invalid for their IMU (a gyro or accelero
 limit in the logs, ``scenarios.tune.SATURATION_RULE``); the report's ``heldout.criterion`` is the issue-8
 comparison: tuned / matched geometric-mean horizontal RMS over all held-out runs, holding when <= 1.10.
 
+``pigtwin tune --study tune-handmade-v1 --out DIR`` runs issue 18's study instead (``scenarios.tune_study``:
+tuned vs the best hand-made noise file per IMU grade, trained on one family of lines and evaluated on
+held-out runs of other lines, plus an adaptive PPO policy); it exits 1 when the study's criterion fails.
+
 Example (the README's table)::
 
     pigtwin tune gym-bends-1mps-v1 --seeds 1..4 --start matched --mis-set 10 --budget 100 --popsize 10 \\
@@ -44,11 +48,18 @@ def _ints(text, what):
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("source", nargs="+", metavar="SCENARIO|FAMILY",
-                        help="training scenario ids / YAML paths or scenario family ids")
-    parser.add_argument("--budget", type=int, required=True, help="objective evaluations (each runs the estimator "
-                                                                  "once per training run)")
-    parser.add_argument("--out", type=Path, required=True, help="tuned noise file (.yaml or .json)")
+    parser.add_argument("source", nargs="*", metavar="SCENARIO|FAMILY",
+                        help="training scenario ids / YAML paths or scenario family ids (REF[imu=PRESET]: the same "
+                             "runs with another IMU grade)")
+    parser.add_argument("--study", default=None, metavar="ID|FILE",
+                        help="run a versioned tuning study (scenarios/studies/ID.yaml, e.g. tune-handmade-v1: tuned "
+                             "vs the hand-made noise file on held-out lines, and an adaptive PPO policy); --out is "
+                             "then a folder (tuned noise files, report.json, report.md, heldout.png)")
+    parser.add_argument("--no-adaptive", action="store_true", dest="no_adaptive",
+                        help="with --study: skip the adaptive (PPO) stage")
+    parser.add_argument("--budget", type=int, default=None, help="objective evaluations (each runs the estimator "
+                                                                 "once per training run); required without --study")
+    parser.add_argument("--out", type=Path, required=True, help="tuned noise file (.yaml or .json); with --study a folder")
     parser.add_argument("--seeds", default="1", help="training run indices: sensor seeds of a scenario, run "
                                                      "indices of a family (default 1; e.g. 1,2 or 1..4)")
     parser.add_argument("--params", default=None, help="comma-separated NoiseModel fields to tune "
@@ -87,6 +98,19 @@ def run(args) -> int:
     from scenarios.tune import (SATURATION_RULE, evaluate_noise, heldout_aggregates, heldout_table, imu_range_check,
                                 tune)
 
+    if args.study is not None:
+        if args.source:
+            raise InputError("give either training sources or --study, not both", field="--study")
+        from scenarios.tune_study import load_study, run_study
+        load_study(args.study)                       # checked (and every run reference resolved) before any work
+        if args.out.exists() and not args.out.is_dir():
+            raise InputError("expected a folder for the study's outputs", path=args.out, field="--out")
+        rep = run_study(args.study, args.out, adaptive=not args.no_adaptive)
+        return 0 if all(e["tuned_vs_handmade"]["all_hold"] for e in rep["estimators"].values()) else 1
+    if not args.source:
+        raise InputError("give training scenarios / families, or --study", field="source")
+    if args.budget is None:
+        raise InputError("required without --study", field="--budget")
     if args.budget < 1:
         raise InputError(f"must be >= 1, got {args.budget}", field="--budget")
     if not args.mis_set > 0:
