@@ -105,7 +105,7 @@ def run(args) -> int:
         load_study(args.study)                       # checked (and every run reference resolved) before any work
         if args.out.exists() and not args.out.is_dir():
             raise InputError("expected a folder for the study's outputs", path=args.out, field="--out")
-        rep = run_study(args.study, args.out, adaptive=not args.no_adaptive)
+        rep = run_study(args.study, args.out, adaptive=not args.no_adaptive, cache_dir=args.cache_dir)
         return 0 if all(e["tuned_vs_handmade"]["all_hold"] for e in rep["estimators"].values()) else 1
     if not args.source:
         raise InputError("give training scenarios / families, or --study", field="source")

@@ -124,7 +124,7 @@ def load_study(ref) -> Study:
 
 # ----------------------------------------------------------------------------- evaluation
 def _env(study, grade, which, est, base_noise, *, params=None, log10_range=2.0, segment_s=None, band=None,
-         weight=2.0, gates=None):
+         weight=2.0, gates=None, cache_dir=None):
     from scenarios.gym_env import NoiseTuningEnv
 
     runs = study.runs(which, grade)
@@ -132,7 +132,7 @@ def _env(study, grade, which, est, base_noise, *, params=None, log10_range=2.0, 
     seeds = sorted({i for _, i in runs})
     env = NoiseTuningEnv(scenarios=refs, seeds=seeds, segment_s=segment_s, base_noise=base_noise,
                          estimator={**est, **(gates or {})}, family_seed=int(study.spec.get("family_seed", 1)),
-                         log10_range=log10_range, consistency_band=band, consistency_weight=weight,
+                         log10_range=log10_range, consistency_band=band, consistency_weight=weight, cache_dir=cache_dir,
                          **({"params": params} if params is not None else {}))
     return env, [(refs.index(r), i) for r, i in runs]
 
@@ -211,7 +211,7 @@ def write_noise_file(path: Path, noise, gates: dict, header: str) -> None:
     write_text_atomic(path, "".join(f"# {line}\n" for line in header.splitlines()) + body)
 
 
-def _tune_stage(study, grade, est_name, log):
+def _tune_stage(study, grade, est_name, log, cache_dir=None):
     from estimator.config import NoiseModel
     from scenarios.estimator_cfg import config_from_dict
     from scenarios.gym_env import gates_from_action, tunable_params
@@ -222,7 +222,7 @@ def _tune_stage(study, grade, est_name, log):
     hand = NoiseModel.from_file(study.handmade_path(grade))
     params = tunable_params(config_from_dict(dict(est), where="estimator"), gates=bool(tcfg.get("gates", True)))
     env, runs = _env(study, grade, "train", est, hand, params=params, log10_range=float(tcfg["log10_range"]),
-                     band=tuple(tcfg["consistency_band"]), weight=float(tcfg["consistency_weight"]))
+                     band=tuple(tcfg["consistency_band"]), weight=float(tcfg["consistency_weight"]), cache_dir=cache_dir)
     for s, i in runs:
         env.get_run(s, i)
     log(f"tune: [{est_name} / {grade['name']}] {len(runs)} training runs, {len(params)} parameters")
@@ -242,13 +242,13 @@ def _tune_stage(study, grade, est_name, log):
                                         for p in params}}
 
 
-def _holdout_fixed_stage(study, grade, est_name, tuned, log):
+def _holdout_fixed_stage(study, grade, est_name, tuned, log, cache_dir=None):
     from estimator.config import NoiseModel
     from scenarios.tune import imu_range_check
 
     est = study.spec["estimators"][est_name]
     hand = NoiseModel.from_file(study.handmade_path(grade))
-    env, runs = _env(study, grade, "holdout", est, hand)
+    env, runs = _env(study, grade, "holdout", est, hand, cache_dir=cache_dir)
     log(f"tune: [{est_name} / {grade['name']}] held-out evaluation on {len(runs)} runs (simulated on a cache miss)")
     t0 = time.perf_counter()
     rows_h = evaluate_fixed(env, runs, hand)
@@ -257,7 +257,7 @@ def _holdout_fixed_stage(study, grade, est_name, tuned, log):
     return {"handmade": rows_h, "tuned": rows_t, "valid": valid, "wall_s": time.perf_counter() - t0}
 
 
-def _adaptive_stage(study, grade, tuned, log):
+def _adaptive_stage(study, grade, tuned, log, cache_dir=None):
     """PPO on the per-segment environment around the tuned model; held-out: policy vs tuned, same segments."""
     import stable_baselines3 as sb3
     import torch
@@ -273,7 +273,8 @@ def _adaptive_stage(study, grade, tuned, log):
     base = NoiseModel.from_dict(tuned["noise"])
     params = tunable_params(config_from_dict(dict(est), where="estimator"), gates=bool(tcfg.get("gates", True)))
     kw = dict(params=params, log10_range=float(a["log10_range"]), segment_s=float(a["segment_s"]),
-              band=tuple(tcfg["consistency_band"]), weight=float(tcfg["consistency_weight"]), gates=tuned["gates"])
+              band=tuple(tcfg["consistency_band"]), weight=float(tcfg["consistency_weight"]), gates=tuned["gates"],
+              cache_dir=cache_dir)
     env, _ = _env(study, grade, "train", est, base, **kw)
     env.reset(seed=int(a["seed"]))
     t0 = time.perf_counter()
@@ -308,7 +309,7 @@ def _adaptive_stage(study, grade, tuned, log):
 
 
 # ----------------------------------------------------------------------------- the study
-def run_study(ref, out, *, adaptive: bool = True, log=print) -> dict:
+def run_study(ref, out, *, adaptive: bool = True, log=print, cache_dir=None) -> dict:
     from navcore.schema import check_out_dir, write_json_atomic, write_text_atomic
 
     study = load_study(ref)
@@ -332,13 +333,13 @@ def run_study(ref, out, *, adaptive: bool = True, log=print) -> dict:
         per = {}
         for g in study.grades:
             tag = f"{est_name}-{g['name']}"
-            tuned = _stage(out, f"tune-{tag}", study, lambda: _tune_stage(study, g, est_name, log), log)
+            tuned = _stage(out, f"tune-{tag}", study, lambda: _tune_stage(study, g, est_name, log, cache_dir), log)
             from estimator.config import NoiseModel
             write_noise_file(out / f"tuned-{tag}.yaml", NoiseModel.from_dict(tuned["noise"]), tuned["gates"],
                              f"pigtwin tune --study {study.id}: tuned noise for the {g['name']} grade, estimator "
                              f"'{est_name}' {study.spec['estimators'][est_name]}\n(what the filter assumes; SI units;"
                              f" the estimator: section sets its gates). Use: pigtwin estimate LOGS --noise THIS")
-            ho = _stage(out, f"holdout-{tag}", study, lambda: _holdout_fixed_stage(study, g, est_name, tuned, log), log)
+            ho = _stage(out, f"holdout-{tag}", study, lambda: _holdout_fixed_stage(study, g, est_name, tuned, log, cache_dir), log)
             per[g["name"]] = {"tuned": tuned, "holdout": ho}
         rows_h = [r for g in per.values() for r in g["holdout"]["handmade"]]
         rows_t = [r for g in per.values() for r in g["holdout"]["tuned"]]
@@ -358,7 +359,7 @@ def run_study(ref, out, *, adaptive: bool = True, log=print) -> dict:
         for g in study.grades:
             tag = f"{est_name}-{g['name']}"
             tuned = report["estimators"][est_name]["grades"][g["name"]]["tuned"]
-            ad[g["name"]] = _stage(out, f"adaptive-{tag}", study, lambda: _adaptive_stage(study, g, tuned, log), log)
+            ad[g["name"]] = _stage(out, f"adaptive-{tag}", study, lambda: _adaptive_stage(study, g, tuned, log, cache_dir), log)
         rows_f = [r for v in ad.values() for r in v["tuned_segmented"]]
         rows_p = [r for v in ad.values() for r in v["adaptive"]]
         valid = [v for g in report["estimators"][est_name]["grades"].values() for v in g["holdout"]["valid"]]
