@@ -57,6 +57,9 @@ def add_arguments(parser) -> None:
                              "then a folder (tuned noise files, report.json, report.md, heldout.png)")
     parser.add_argument("--no-adaptive", action="store_true", dest="no_adaptive",
                         help="with --study: skip the adaptive (PPO) stage")
+    parser.add_argument("--study-estimator", action="append", default=None, dest="study_estimator", metavar="NAME",
+                        help="with --study: compute only this estimator configuration's stages (repeatable; run "
+                             "configurations in parallel processes on one --out, then once without it for the report)")
     parser.add_argument("--budget", type=int, default=None, help="objective evaluations (each runs the estimator "
                                                                  "once per training run); required without --study")
     parser.add_argument("--out", type=Path, required=True, help="tuned noise file (.yaml or .json); with --study a folder")
@@ -105,7 +108,8 @@ def run(args) -> int:
         load_study(args.study)                       # checked (and every run reference resolved) before any work
         if args.out.exists() and not args.out.is_dir():
             raise InputError("expected a folder for the study's outputs", path=args.out, field="--out")
-        rep = run_study(args.study, args.out, adaptive=not args.no_adaptive, cache_dir=args.cache_dir)
+        rep = run_study(args.study, args.out, adaptive=not args.no_adaptive, cache_dir=args.cache_dir,
+                        only=args.study_estimator)
         return 0 if all(e["tuned_vs_handmade"]["all_hold"] for e in rep["estimators"].values()) else 1
     if not args.source:
         raise InputError("give training scenarios / families, or --study", field="source")

@@ -281,6 +281,8 @@ def _adaptive_stage(study, grade, tuned, log, cache_dir=None):
     algo = getattr(sb3, a.get("algo", "PPO"))
     model = algo("MlpPolicy", env, seed=int(a["seed"]), verbose=0, n_steps=int(a["n_steps"]),
                  batch_size=int(a["batch_size"]), device="cpu")
+    from stable_baselines3.common.logger import Logger
+    model.set_logger(Logger(folder=None, output_formats=[]))   # no log folders in /tmp
     steps = int(a["timesteps"])
     done = 0
     while done < steps:
@@ -309,7 +311,10 @@ def _adaptive_stage(study, grade, tuned, log, cache_dir=None):
 
 
 # ----------------------------------------------------------------------------- the study
-def run_study(ref, out, *, adaptive: bool = True, log=print, cache_dir=None) -> dict:
+def run_study(ref, out, *, adaptive: bool = True, log=print, cache_dir=None, only=None) -> dict:
+    """Run (or resume) the study into ``out``; ``only``: compute just these estimator configurations'
+    stages (for running them in parallel processes on the same ``out``; the report is then partial and
+    a last run without ``only`` reuses every stage and writes the whole report)."""
     from navcore.schema import check_out_dir, write_json_atomic, write_text_atomic
 
     study = load_study(ref)
@@ -329,7 +334,14 @@ def run_study(ref, out, *, adaptive: bool = True, log=print, cache_dir=None) -> 
     crit = study.spec["criterion"]
     report = {"study": study.id, "study_file": str(study.path), "study_sha256": study.sha256,
               "criterion": crit, "estimators": {}, "notes": []}
-    for est_name in study.spec["estimators"]:
+    names = list(study.spec["estimators"])
+    if only:
+        bad = [n for n in only if n not in names]
+        if bad:
+            raise InputError(f"unknown estimator configuration(s) {bad} (the study has: {', '.join(names)})",
+                             field="--study-estimator")
+        names = [n for n in names if n in only]
+    for est_name in names:
         per = {}
         for g in study.grades:
             tag = f"{est_name}-{g['name']}"
@@ -353,6 +365,8 @@ def run_study(ref, out, *, adaptive: bool = True, log=print, cache_dir=None) -> 
             f"{entry['tuned_vs_handmade']['n_better']}/{entry['tuned_vs_handmade']['n_runs']}, err/sigma "
             f"{entry['tuned_vs_handmade']['consistency_valid_runs']:.2f}")
     a = study.spec.get("adaptive")
+    if a and a["estimator"] not in names:
+        a = None
     if a and adaptive and have_sb3:
         est_name = a["estimator"]
         ad = {}
