@@ -257,3 +257,24 @@ def test_noise_file_gate_section_checked(tmp_path):
         gates_from_noise_file(p)
     p.write_text("nhc_mps: 0.1\n")
     assert gates_from_noise_file(p) == {}
+
+
+def test_study_estimator_subsets_share_one_out_folder(short_run, tmp_path):  # noqa: F811
+    """Configurations computed by separate runs (``only``) are reused by the full run, which reports all."""
+    from navcore.errors import InputError
+    from scenarios.tune_study import run_study
+    path, cache = short_run
+    sp = _mini_study(tmp_path, path)
+    d = yaml.safe_load(sp.read_text())
+    d["estimators"]["ekf"] = {"filter": "ekf", "smooth": False}
+    d["tune"].update(budget=2, popsize=2)
+    sp.write_text(yaml.safe_dump(d, sort_keys=False))
+    out = tmp_path / "study"
+    part = run_study(sp, out, adaptive=False, log=lambda *_: None, cache_dir=cache, only=["ekf"])
+    assert list(part["estimators"]) == ["ekf"]
+    logs = []
+    full = run_study(sp, out, adaptive=False, log=logs.append, cache_dir=cache)
+    assert list(full["estimators"]) == ["default", "ekf"]
+    assert sum("reused" in x for x in logs) == 4           # ekf's tune + holdout stages for the 2 grades
+    with pytest.raises(InputError, match="unknown estimator"):
+        run_study(sp, out, adaptive=False, log=lambda *_: None, cache_dir=cache, only=["nope"])
