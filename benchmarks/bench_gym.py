@@ -156,10 +156,13 @@ def main(argv=None) -> int:
         load = None
     print(f"{'filter':6s} {'segment':>8s} {'step med':>9s} {'step min':>9s} {'bare flt':>9s} {'ratio':>6s} "
           f"{'whole run':>10s} {'<0.2 s':>6s}")
+    def _f(x, w, unit="s"):
+        return f"{'-':>{w}s}{' ' * len(unit)}" if not np.isfinite(x) else f"{x:{w}.3f}{unit}"
     for r in rows:
         print(f"{r['filter']:6s} {r['segment_s']:7.1f}s {r['step_median_s']:8.3f}s {r['step_min_s']:8.3f}s "
-              f"{r['bare_filter_median_s']:8.3f}s {r['step_over_bare']:6.2f} {r['whole_run_step_median_s']:9.3f}s "
-              f"{'yes' if r['pass'] else 'NO':>6s}")
+              f"{_f(r['bare_filter_median_s'], 8)} {_f(r['step_over_bare'], 6, '')} "
+              f"{_f(r['whole_run_step_median_s'], 9)} {'yes' if r['pass'] else 'NO':>6s}"
+              + (f"  ({r['run']}, {r['n_params']} parameters)" if "run" in r else ""))
     print(f"load gauge (fixed numpy workload): {g_idle:.3f} s before the busy processes, {g0:.3f} s with them "
           f"before, {g1:.3f} s after; busy processes {args.busy}; loadavg {load}")
     res = {"benchmark": "gym", "target": "one NoiseTuning-v0 step on a 60 s segment < 0.2 s", "rows": rows,

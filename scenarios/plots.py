@@ -298,7 +298,7 @@ def plot_tuning_heldout(path, report: dict):
                 a_.set_xticklabels(labels, rotation=35, ha="right", fontsize=7)
                 a_.grid(True, which="both", alpha=0.3)
             ax.legend(fontsize=8)
-            axc.legend(fontsize=7, loc="upper right")
+            axc.legend(fontsize=7, loc="best")
     fig.text(0.01, 0.003, "* run invalid for its IMU (a logged sample held at the range limit; scenarios.tune."
              "SATURATION_RULE)", fontsize=7)
     fig.tight_layout(rect=(0, 0.015, 1, 1))

@@ -82,7 +82,8 @@ def tune(env, runs, budget: int, *, sigma0: float = 0.3, popsize: int | None = N
     f0 = objective(env, x0, runs)
     best_x, best_f = x0.copy(), f0
     hist = [{"eval": 1, "generation": 0, "objective": f0, "best": f0}]
-    log(f"tune: start objective {f0:.4f} (geometric-mean horizontal RMS {math.exp(f0):.3f} m on "
+    log(f"tune: start objective {f0:.4f} (exp = {math.exp(f0):.3f} m: the geometric-mean horizontal RMS times the "
+        f"penalties' factor, on "
         f"{len(runs)} training run(s)); budget {budget} evaluations")
     n = 1
     if budget > 1:
@@ -108,7 +109,7 @@ def tune(env, runs, budget: int, *, sigma0: float = 0.3, popsize: int | None = N
             if len(X) == es.popsize:
                 es.tell(X, F)
             log(f"tune: generation {gen:3d}  evals {n:4d}/{budget}  gen best {min(F):.4f}  best {best_f:.4f} "
-                f"(RMS {math.exp(best_f):.3f} m)  {time.perf_counter() - t0:6.1f} s")
+                f"(exp {math.exp(best_f):.3f} m)  {time.perf_counter() - t0:6.1f} s")
             if len(X) < es.popsize:
                 break
     base = env.base_noise(env.get_run(*runs[0]))
