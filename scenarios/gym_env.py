@@ -56,7 +56,14 @@ with nis the pooled mean nu^2 of all used aiding measurements of the segment (de
 no penalty while the filter's innovations are within a factor 3 of consistent). A diverged filter
 (non-finite state) gets rms_h = 1e4 m and ends the episode. ``info`` carries the raw errors:
 ``horizontal_rms_m``, ``horizontal_max_m``, ``horizontal_final_m``, ``nis``, ``nis_groups``,
-``penalty`` (nis = 0 when no aiding measurement was used), ``multipliers``, ``noise`` (the NoiseModel dict used), ``run`` and ``t_span_s``.
+``penalty`` (nis = 0 when no aiding measurement was used), ``multipliers``, ``noise`` (the NoiseModel dict used), ``run`` and ``t_span_s``,
+``consistency`` (the step's horizontal error over the filter's horizontal sigma, RMS over its epochs:
+``horizontal_consistency``; 1 = consistent, > 1 overconfident), ``consistency_penalty``, ``gates`` and
+``n_epochs`` (epochs scored).
+
+With ``consistency_band=(lo, hi)`` the reward also loses ``consistency_weight x (max(0, ln(c / hi)) +
+max(0, ln(lo / c)))``, c the step's consistency (a diverged or sigma-less step counts as c = 1000): the
+tuner of issue 18 may not buy accuracy with overconfidence, nor with sigmas too large to mean anything.
 
 ## Starting state
 
@@ -80,10 +87,17 @@ penalty_weight=1.0, nis_tolerance=3.0, family_seed=1, cache_dir=None)``
   scenarios.matched), a NoiseModel, a mapping of fields or a noise file path.
 - ``estimator``: EstimatorConfig overrides (mapping, as the scenario ``estimator:`` section).
 - ``cache_dir``: run cache (default ``$PIGTWIN_CACHE/gym`` or ``~/.cache/pigtwin/gym``).
+- ``params`` may also name the gates ``GATE_PARAMS`` (EstimatorConfig fields ``odo_gate_sigma``,
+  ``gate_sigma``; multipliers 10**(+-min(log10_range, log10 3))) and the straight-joint noises
+  (``joint_axis_rad``, ``joint_dogleg_rad``); ``tunable_params(cfg)`` lists what matters for a configuration.
+- ``consistency_band``, ``consistency_weight``: see Rewards (default None: no consistency term).
+- ``scenarios`` entries may carry another IMU grade: ``REF[imu=PRESET]`` (scenarios.runs).
 
 ## Version History
 
-- v0: initial version (issue 8).
+- v0: initial version (issue 8). Issue 18 added, without changing the default spaces or rewards: gates and
+  the straight-joint noises as parameters, ``consistency_band``, the ``consistency`` / ``n_epochs`` infos and
+  ``reset(options={"gates": ...})`` next to ``"noise"``.
 """
 from __future__ import annotations
 
