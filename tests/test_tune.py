@@ -37,10 +37,7 @@ def test_tune_improves_a_mis_set_start(short_run):  # noqa: F811
 
 def test_tune_cli_file_feeds_pigtwin_estimate(short_run, tmp_path):  # noqa: F811
     from estimator.config import NoiseModel
-    from navcore.schema import read_table
     from scenarios.cli import main
-    from scenarios.runs import resolve_sources, run_folder
-    from scenarios.score import score_solution
     path, cache = short_run
     out = tmp_path / "tuned.yaml"
     rc = main(["tune", path, "--seeds", "1", "--budget", "4", "--popsize", "3", "--mis-set", "10",
@@ -52,19 +49,26 @@ def test_tune_cli_file_feeds_pigtwin_estimate(short_run, tmp_path):  # noqa: F81
     assert NoiseModel.from_dict(rep["tuned"]["noise"]) == nm
     tuned_rms = rep["heldout"]["results"]["tuned"][0]["horizontal_rms_m"]
     # the same model through `pigtwin estimate --noise` on the held-out run gives the same error
-    folder = run_folder(resolve_sources(path)[0], 2, cache)
-    est = tmp_path / "est"
-    assert main(["estimate", str(folder / "logs"), "--noise", str(out), "--out", str(est)]) == 0
-    sol = read_table(est / "solution.parquet", "solution")
-    truth_p = folder / "truth.parquet" if (folder / "truth.parquet").exists() else folder.parent / "truth.parquet"
-    ref = score_solution(read_table(truth_p, "truth"), sol)["horizontal_error_rms_m"]
-    assert ref == pytest.approx(tuned_rms, rel=2e-3)
+    assert estimate_cli_rms(path, cache, 2, out, tmp_path / "est") == pytest.approx(tuned_rms, rel=2e-3)
     assert math.isfinite(rep["heldout"]["tuned_vs_matched"])
     # the held-out validity flags (from the logs) and the issue-8 criterion are in the report
     assert rep["heldout"]["validity"]["valid"] == [True]
     crit = rep["heldout"]["criterion"]
     assert crit["tuned_vs_matched"] == pytest.approx(rep["heldout"]["tuned_vs_matched"])
     assert crit["holds"] == (crit["tuned_vs_matched"] <= 1.10)
+
+
+def estimate_cli_rms(path, cache, index, noise_file, est_dir) -> float:
+    """Horizontal RMS error of `pigtwin estimate LOGS --noise FILE` on run ``index`` of the scenario ``path``."""
+    from navcore.schema import read_table
+    from scenarios.cli import main
+    from scenarios.runs import resolve_sources, run_folder
+    from scenarios.score import score_solution
+    folder = run_folder(resolve_sources(path)[0], index, cache)
+    assert main(["estimate", str(folder / "logs"), "--noise", str(noise_file), "--out", str(est_dir)]) == 0
+    sol = read_table(est_dir / "solution.parquet", "solution")
+    truth_p = folder / "truth.parquet" if (folder / "truth.parquet").exists() else folder.parent / "truth.parquet"
+    return score_solution(read_table(truth_p, "truth"), sol)["horizontal_error_rms_m"]
 
 
 def test_tune_cli_heading_consider_reaches_the_estimator(short_run, tmp_path):  # noqa: F811

@@ -11,6 +11,7 @@ import pytest
 import yaml
 
 from test_gym_env import short_run  # noqa: F401  (session fixture: the short run and its cache)
+from test_tune import estimate_cli_rms
 
 
 def test_imu_override_relogs_only_the_imu(short_run):  # noqa: F811
@@ -171,10 +172,6 @@ def _mini_study(tmp_path, path):
 
 def test_study_runs_resumes_and_its_noise_file_feeds_pigtwin_estimate(short_run, tmp_path):  # noqa: F811
     from estimator.config import NoiseModel, gates_from_noise_file
-    from navcore.schema import read_table
-    from scenarios.cli import main
-    from scenarios.runs import resolve_sources, run_folder
-    from scenarios.score import score_solution
     from scenarios.tune_study import run_study
     path, cache = short_run
     sp = _mini_study(tmp_path, path)
@@ -197,12 +194,7 @@ def test_study_runs_resumes_and_its_noise_file_feeds_pigtwin_estimate(short_run,
     t = e["grades"]["yang2012-mems"]["tuned"]
     assert NoiseModel.from_file(nf) == NoiseModel.from_dict(t["noise"])
     assert gates_from_noise_file(nf) == pytest.approx(t["gates"])
-    folder = run_folder(resolve_sources(path)[0], 2, cache)
-    est = tmp_path / "est"
-    assert main(["estimate", str(folder / "logs"), "--noise", str(nf), "--out", str(est)]) == 0
-    sol = read_table(est / "solution.parquet", "solution")
-    tp = folder / "truth.parquet" if (folder / "truth.parquet").exists() else folder.parent / "truth.parquet"
-    ref = score_solution(read_table(tp, "truth"), sol)["horizontal_error_rms_m"]
+    ref = estimate_cli_rms(path, cache, 2, nf, tmp_path / "est")
     assert ref == pytest.approx(e["grades"]["yang2012-mems"]["holdout"]["tuned"][0]["horizontal_rms_m"], rel=2e-3)
     # a second run reuses every stage and writes the same report
     logs2 = []
