@@ -184,7 +184,12 @@ def compare(base_rows, new_rows, valid, criterion) -> dict:
 
 
 # ----------------------------------------------------------------------------- stages (resumable)
+_STAGE_WALL: dict = {}
+
+
 def _stage(out: Path, name: str, study: Study, fn, log):
+    """The result of stage ``name``: computed by ``fn`` and saved, or reused from ``out/stages``; its wall
+    time (when it was computed) goes to _STAGE_WALL for the report."""
     from navcore.schema import write_json_atomic
 
     p = out / "stages" / f"{name}.json"
@@ -193,12 +198,14 @@ def _stage(out: Path, name: str, study: Study, fn, log):
             d = json.loads(p.read_text())
             if d.get("study_sha256") == study.sha256:
                 log(f"tune: stage {name}: reused ({p})")
+                _STAGE_WALL[name] = float(d.get("wall_s", float("nan")))
                 return d["result"]
         except (OSError, ValueError):
             pass
     t0 = time.perf_counter()
     res = fn()
-    write_json_atomic(p, {"study_sha256": study.sha256, "wall_s": time.perf_counter() - t0, "result": res})
+    _STAGE_WALL[name] = time.perf_counter() - t0
+    write_json_atomic(p, {"study_sha256": study.sha256, "wall_s": _STAGE_WALL[name], "result": res})
     return res
 
 
@@ -331,6 +338,7 @@ def run_study(ref, out, *, adaptive: bool = True, log=print, cache_dir=None, onl
             log("tune: stable-baselines3 / torch not installed: the adaptive policy is skipped "
                 "(pip install torch==2.13.0 stable-baselines3, or the 'rl' extra)")
     t0 = time.perf_counter()
+    _STAGE_WALL.clear()
     crit = study.spec["criterion"]
     report = {"study": study.id, "study_file": str(study.path), "study_sha256": study.sha256,
               "criterion": crit, "estimators": {}, "notes": []}
@@ -384,6 +392,8 @@ def run_study(ref, out, *, adaptive: bool = True, log=print, cache_dir=None, onl
     elif a:
         report["adaptive"] = {"skipped": "stable-baselines3 not installed" if adaptive else "--no-adaptive"}
     report["wall_s"] = time.perf_counter() - t0
+    report["stage_wall_s"] = {k: v for k, v in _STAGE_WALL.items()}
+    report["stages_wall_sum_s"] = float(sum(report["stage_wall_s"].values()))
     write_json_atomic(out / "report.json", report)
     from scenarios.plots import plot_tuning_heldout
     plot_tuning_heldout(out / "heldout.png", report)
@@ -405,7 +415,9 @@ def _fmt_cmp(c) -> str:
 def report_md(rep: dict) -> str:
     c = rep["criterion"]
     L = [f"# Noise-tuning study {rep['study']}", "",
-         f"Study file `{rep['study_file']}` (sha256 {rep['study_sha256'][:12]}), wall time {rep['wall_s']:.0f} s.", "",
+         f"Study file `{rep['study_file']}` (sha256 {rep['study_sha256'][:12]}), wall time {rep['wall_s']:.0f} s for this "
+         f"run; the stages' own wall times add up to {rep.get('stages_wall_sum_s', float('nan')):.0f} s (stages computed "
+         f"by earlier or parallel runs are reused; per stage in report.json `stage_wall_s`).", "",
          "What was run: per estimator configuration and IMU grade, CMA-ES tuning of one noise model + gates on the "
          "training runs starting from the grade's hand-made noise file, then the hand-made and the tuned model on "
          "held-out runs of other lines (forward UKF over the whole run); the adaptive policy (PPO) against the "
