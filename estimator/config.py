@@ -184,22 +184,8 @@ class NoiseModel:
     @classmethod
     def from_file(cls, path) -> "NoiseModel":
         """Load from YAML (.yaml/.yml) or JSON (.json). Missing keys keep their defaults."""
-        from navcore.yamlio import MAX_YAML_BYTES, load_yaml, read_yaml_file
         path = Path(path)
-        if not path.exists():
-            raise InputError("noise file not found", path=path)
-        if not path.is_file():
-            raise InputError("noise file is not a regular file", path=path)
-        if path.suffix.lower() == ".json":
-            try:
-                raw = path.read_bytes()[:MAX_YAML_BYTES + 1]
-                if len(raw) > MAX_YAML_BYTES:
-                    raise InputError("noise file larger than 4 MiB", path=path)
-                d = json.loads(raw.decode("utf-8"))
-            except (OSError, ValueError, RecursionError) as e:
-                raise InputError(f"not valid JSON ({type(e).__name__})", path=path) from None
-        else:
-            d = read_yaml_file(path, "noise file")
+        d = read_noise_mapping(path)
         return cls.from_dict(d if d is not None else {}, path=path)
 
     def to_file(self, path) -> Path:
@@ -362,18 +348,31 @@ class EstimatorConfig:
 NOISE_FILE_GATES = ("odo_gate_sigma", "odo_gate_slip_sigma", "gate_sigma")
 
 
+def read_noise_mapping(path):
+    """The parsed content of a noise file (YAML .yaml/.yml or JSON .json), checked to exist, be a regular
+    file and (JSON) be at most 4 MiB; shared by ``NoiseModel.from_file`` and ``gates_from_noise_file``."""
+    from navcore.yamlio import MAX_YAML_BYTES, read_yaml_file
+    path = Path(path)
+    if not path.exists():
+        raise InputError("noise file not found", path=path)
+    if not path.is_file():
+        raise InputError("noise file is not a regular file", path=path)
+    if path.suffix.lower() == ".json":
+        try:
+            raw = path.read_bytes()[:MAX_YAML_BYTES + 1]
+            if len(raw) > MAX_YAML_BYTES:
+                raise InputError("noise file larger than 4 MiB", path=path)
+            return json.loads(raw.decode("utf-8"))
+        except (OSError, ValueError, RecursionError) as e:
+            raise InputError(f"not valid JSON ({type(e).__name__})", path=path) from None
+    return read_yaml_file(path, "noise file")
+
+
 def gates_from_noise_file(path) -> dict:
     """Gate settings of a noise file's optional ``estimator:`` section (what ``pigtwin tune`` writes beside
     the ``noise:`` mapping): {EstimatorConfig gate field: value}; only NOISE_FILE_GATES, each > 0."""
-    from navcore.yamlio import read_yaml_file
     path = Path(path)
-    if path.suffix.lower() == ".json":
-        try:
-            d = json.loads(path.read_text())
-        except (OSError, ValueError) as e:
-            raise InputError(f"not valid JSON ({type(e).__name__})", path=path) from None
-    else:
-        d = read_yaml_file(path, "noise file")
+    d = read_noise_mapping(path)
     sec = (d or {}).get("estimator") if isinstance(d, dict) and isinstance(d.get("noise"), dict) else None
     if sec is None:
         return {}

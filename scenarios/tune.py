@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["TuneResult", "episode_cost", "objective", "tune", "evaluate_noise", "heldout_table", "imu_range_check",
+__all__ = ["TuneResult", "run_episode", "episode_cost", "objective", "tune", "evaluate_noise", "heldout_table", "imu_range_check",
            "heldout_aggregates", "SATURATION_FRAC", "SATURATION_RULE"]
 
 # Held-out validity rule (a fixed rule on the LOGS only, never on the estimator's results): a run
@@ -49,16 +49,23 @@ class TuneResult:
     history: tuple = field(default=())   # per evaluation: {eval, generation, objective, best}
 
 
-def episode_cost(env, action, source: int, index: int) -> tuple[float, list]:
-    """-mean reward of one episode on run (source, index) with a constant action; and the step infos."""
-    env.reset(options={"source": source, "index": index})
+def run_episode(env, source: int, index: int, action_fn, options=None) -> tuple[list, list]:
+    """(rewards, infos) of one episode on run (source, index); ``action_fn(observation)`` gives each
+    step's action; ``options``: further ``reset`` options (``noise``, ``gates``)."""
+    obs, _ = env.reset(options={"source": source, "index": index, **(options or {})})
     rewards, infos = [], []
     done = False
     while not done:
-        _, r, term, trunc, info = env.step(action)
+        obs, r, term, trunc, info = env.step(action_fn(obs))
         rewards.append(r)
         infos.append(info)
         done = term or trunc
+    return rewards, infos
+
+
+def episode_cost(env, action, source: int, index: int) -> tuple[float, list]:
+    """-mean reward of one episode on run (source, index) with a constant action; and the step infos."""
+    rewards, infos = run_episode(env, source, index, lambda _o: action)
     return -float(np.mean(rewards)), infos
 
 
@@ -129,14 +136,8 @@ def evaluate_noise(env, noise, runs) -> list[dict]:
         run = env.get_run(s, i)
         nm = matched_noise_from_meta(run.logs.meta, update_rate_hz=env.cfg.update_rate_hz) \
             if isinstance(noise, str) and noise == "matched" else noise
-        env.reset(options={"source": s, "index": i, "noise": nm})
-        rewards, infos, done = [], [], False
         zero = np.zeros(env.action_space.shape, np.float32)
-        while not done:
-            _, r, term, trunc, info = env.step(zero)
-            rewards.append(r)
-            infos.append(info)
-            done = term or trunc
+        rewards, infos = run_episode(env, s, i, lambda _o: zero, {"noise": nm})
         e2 = [x["horizontal_rms_m"] ** 2 for x in infos]
         rows.append({"run": list(run.label), "horizontal_rms_m": float(math.sqrt(np.mean(e2))) if len(infos) > 1
                      else infos[-1]["horizontal_rms_m"], "horizontal_max_m": max(x["horizontal_max_m"] for x in infos),

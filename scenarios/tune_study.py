@@ -138,12 +138,10 @@ def _env(study, grade, which, est, base_noise, *, params=None, log10_range=2.0, 
 
 
 def _episode(env, src, idx, action_fn, options=None):
-    obs, _ = env.reset(options={"source": src, "index": idx, **(options or {})})
-    done, infos = False, []
-    while not done:
-        obs, _, term, trunc, info = env.step(action_fn(obs))
-        infos.append(info)
-        done = term or trunc
+    """One episode's row: horizontal RMS and err/sigma over its segments (weighted by their epochs)."""
+    from scenarios.tune import run_episode
+
+    _, infos = run_episode(env, src, idx, action_fn, options)
     n = np.array([max(x.get("n_epochs", 0), 0) for x in infos], float)
     rms = np.array([x["horizontal_rms_m"] for x in infos], float)
     cons = np.array([x["consistency"] for x in infos], float)
@@ -184,12 +182,9 @@ def compare(base_rows, new_rows, valid, criterion) -> dict:
 
 
 # ----------------------------------------------------------------------------- stages (resumable)
-_STAGE_WALL: dict = {}
-
-
-def _stage(out: Path, name: str, study: Study, fn, log):
+def _stage(out: Path, name: str, study: Study, fn, log, walls: dict):
     """The result of stage ``name``: computed by ``fn`` and saved, or reused from ``out/stages``; its wall
-    time (when it was computed) goes to _STAGE_WALL for the report."""
+    time (when it was computed) goes to ``walls[name]`` for the report."""
     from navcore.schema import write_json_atomic
 
     p = out / "stages" / f"{name}.json"
@@ -198,14 +193,14 @@ def _stage(out: Path, name: str, study: Study, fn, log):
             d = json.loads(p.read_text())
             if d.get("study_sha256") == study.sha256:
                 log(f"tune: stage {name}: reused ({p})")
-                _STAGE_WALL[name] = float(d.get("wall_s", float("nan")))
+                walls[name] = float(d.get("wall_s", float("nan")))
                 return d["result"]
         except (OSError, ValueError):
             pass
     t0 = time.perf_counter()
     res = fn()
-    _STAGE_WALL[name] = time.perf_counter() - t0
-    write_json_atomic(p, {"study_sha256": study.sha256, "wall_s": _STAGE_WALL[name], "result": res})
+    walls[name] = time.perf_counter() - t0
+    write_json_atomic(p, {"study_sha256": study.sha256, "wall_s": walls[name], "result": res})
     return res
 
 
@@ -218,16 +213,23 @@ def write_noise_file(path: Path, noise, gates: dict, header: str) -> None:
     write_text_atomic(path, "".join(f"# {line}\n" for line in header.splitlines()) + body)
 
 
+def _study_params(study, est: dict) -> tuple:
+    """The parameters the study tunes for the estimator configuration ``est`` (gym_env.tunable_params)."""
+    from scenarios.estimator_cfg import config_from_dict
+    from scenarios.gym_env import tunable_params
+    return tunable_params(config_from_dict(dict(est), where="estimator"),
+                          gates=bool(study.spec["tune"].get("gates", True)))
+
+
 def _tune_stage(study, grade, est_name, log, cache_dir=None):
     from estimator.config import NoiseModel
-    from scenarios.estimator_cfg import config_from_dict
-    from scenarios.gym_env import gates_from_action, tunable_params
+    from scenarios.gym_env import gates_from_action
     from scenarios.tune import tune
 
     tcfg = study.spec["tune"]
     est = study.spec["estimators"][est_name]
     hand = NoiseModel.from_file(study.handmade_path(grade))
-    params = tunable_params(config_from_dict(dict(est), where="estimator"), gates=bool(tcfg.get("gates", True)))
+    params = _study_params(study, est)
     env, runs = _env(study, grade, "train", est, hand, params=params, log10_range=float(tcfg["log10_range"]),
                      band=tuple(tcfg["consistency_band"]), weight=float(tcfg["consistency_weight"]), cache_dir=cache_dir)
     for s, i in runs:
@@ -270,15 +272,13 @@ def _adaptive_stage(study, grade, tuned, log, cache_dir=None):
     import torch
 
     from estimator.config import NoiseModel
-    from scenarios.gym_env import tunable_params
-    from scenarios.estimator_cfg import config_from_dict
 
     a = study.spec["adaptive"]
     est = study.spec["estimators"][a["estimator"]]
     tcfg = study.spec["tune"]
     torch.set_num_threads(1)
     base = NoiseModel.from_dict(tuned["noise"])
-    params = tunable_params(config_from_dict(dict(est), where="estimator"), gates=bool(tcfg.get("gates", True)))
+    params = _study_params(study, est)
     kw = dict(params=params, log10_range=float(a["log10_range"]), segment_s=float(a["segment_s"]),
               band=tuple(tcfg["consistency_band"]), weight=float(tcfg["consistency_weight"]), gates=tuned["gates"],
               cache_dir=cache_dir)
@@ -301,17 +301,17 @@ def _adaptive_stage(study, grade, tuned, log, cache_dir=None):
     henv, hruns = _env(study, grade, "holdout", est, base, **kw)
     zero = np.zeros(len(params), np.float32)
     rows_fixed = [_episode(henv, s, i, lambda _o: zero) for s, i in hruns]
-    rows_pol = [_episode(henv, s, i, lambda o: model.predict(o, deterministic=True)[0]) for s, i in hruns]
-    # what the policy did: the mean |action| per parameter over the held-out segments
+    # what the policy did: its mean (signed) action per parameter over the segments of the first 4
+    # held-out runs, recorded while it is evaluated
     acts = []
-    for s, i in hruns[:4]:
-        obs, _ = henv.reset(options={"source": s, "index": i})
-        done_ep = False
-        while not done_ep:
-            act = model.predict(obs, deterministic=True)[0]
+
+    def policy(o, record):
+        act = model.predict(o, deterministic=True)[0]
+        if record:
             acts.append(np.asarray(act, float))
-            obs, _, term, trunc, _ = henv.step(act)
-            done_ep = term or trunc
+        return act
+
+    rows_pol = [_episode(henv, s, i, lambda o, rec=k < 4: policy(o, rec)) for k, (s, i) in enumerate(hruns)]
     acts = np.array(acts)
     return {"tuned_segmented": rows_fixed, "adaptive": rows_pol, "train_wall_s": train_s, "timesteps": steps,
             "action_mean": dict(zip(params, acts.mean(0).tolist())), "action_std": dict(zip(params, acts.std(0).tolist()))}
@@ -326,7 +326,8 @@ def run_study(ref, out, *, adaptive: bool = True, log=print, cache_dir=None, onl
 
     study = load_study(ref)
     out = Path(out)
-    check_out_dir(out) if not out.exists() else None
+    if not out.exists():
+        check_out_dir(out)
     out.mkdir(parents=True, exist_ok=True)
     have_sb3 = True
     if adaptive and study.spec.get("adaptive"):
@@ -338,7 +339,7 @@ def run_study(ref, out, *, adaptive: bool = True, log=print, cache_dir=None, onl
             log("tune: stable-baselines3 / torch not installed: the adaptive policy is skipped "
                 "(pip install torch==2.13.0 stable-baselines3, or the 'rl' extra)")
     t0 = time.perf_counter()
-    _STAGE_WALL.clear()
+    walls: dict = {}
     crit = study.spec["criterion"]
     report = {"study": study.id, "study_file": str(study.path), "study_sha256": study.sha256,
               "criterion": crit, "estimators": {}, "notes": []}
@@ -353,13 +354,15 @@ def run_study(ref, out, *, adaptive: bool = True, log=print, cache_dir=None, onl
         per = {}
         for g in study.grades:
             tag = f"{est_name}-{g['name']}"
-            tuned = _stage(out, f"tune-{tag}", study, lambda: _tune_stage(study, g, est_name, log, cache_dir), log)
+            tuned = _stage(out, f"tune-{tag}", study, lambda: _tune_stage(study, g, est_name, log, cache_dir),
+                           log, walls)
             from estimator.config import NoiseModel
             write_noise_file(out / f"tuned-{tag}.yaml", NoiseModel.from_dict(tuned["noise"]), tuned["gates"],
                              f"pigtwin tune --study {study.id}: tuned noise for the {g['name']} grade, estimator "
                              f"'{est_name}' {study.spec['estimators'][est_name]}\n(what the filter assumes; SI units;"
                              f" the estimator: section sets its gates). Use: pigtwin estimate LOGS --noise THIS")
-            ho = _stage(out, f"holdout-{tag}", study, lambda: _holdout_fixed_stage(study, g, est_name, tuned, log, cache_dir), log)
+            ho = _stage(out, f"holdout-{tag}", study,
+                        lambda: _holdout_fixed_stage(study, g, est_name, tuned, log, cache_dir), log, walls)
             per[g["name"]] = {"tuned": tuned, "holdout": ho}
         rows_h = [r for g in per.values() for r in g["holdout"]["handmade"]]
         rows_t = [r for g in per.values() for r in g["holdout"]["tuned"]]
@@ -381,7 +384,8 @@ def run_study(ref, out, *, adaptive: bool = True, log=print, cache_dir=None, onl
         for g in study.grades:
             tag = f"{est_name}-{g['name']}"
             tuned = report["estimators"][est_name]["grades"][g["name"]]["tuned"]
-            ad[g["name"]] = _stage(out, f"adaptive-{tag}", study, lambda: _adaptive_stage(study, g, tuned, log, cache_dir), log)
+            ad[g["name"]] = _stage(out, f"adaptive-{tag}", study,
+                                   lambda: _adaptive_stage(study, g, tuned, log, cache_dir), log, walls)
         rows_f = [r for v in ad.values() for r in v["tuned_segmented"]]
         rows_p = [r for v in ad.values() for r in v["adaptive"]]
         valid = [v for g in report["estimators"][est_name]["grades"].values() for v in g["holdout"]["valid"]]
@@ -392,7 +396,7 @@ def run_study(ref, out, *, adaptive: bool = True, log=print, cache_dir=None, onl
     elif a:
         report["adaptive"] = {"skipped": "stable-baselines3 not installed" if adaptive else "--no-adaptive"}
     report["wall_s"] = time.perf_counter() - t0
-    report["stage_wall_s"] = {k: v for k, v in _STAGE_WALL.items()}
+    report["stage_wall_s"] = walls
     report["stages_wall_sum_s"] = float(sum(report["stage_wall_s"].values()))
     write_json_atomic(out / "report.json", report)
     from scenarios.plots import plot_tuning_heldout
